@@ -94,3 +94,16 @@ def test_video_is_rendered_offscreen(tmp_path: Path) -> None:
     assert reader.get_meta_data()["duration"] > 5.0
     frame = reader.get_data(30)
     assert frame.shape == (480, 640, 3) and frame.std() > 10  # a real picture, not a blank frame
+
+
+@pytest.mark.slow
+def test_demo_levers_a_stream_and_adapted_runs_are_faster(tmp_path: Path) -> None:
+    out_dir = tmp_path / "demo"
+    out = tactile("demo", "--quick", "--out", str(out_dir))
+    assert out.returncode == 0, out.stderr
+    results = json.loads((out_dir / "results.json").read_text())
+    overall = results["overall"]
+    assert overall["runs"] == 9
+    assert overall["false_success_rate"] == 0.0 and overall["success_rate"] >= 8 / 9
+    assert overall["adapted_duration_s"]["mean"] * 1.5 < overall["initial_duration_s"]["mean"]
+    assert (out_dir / "memory.sqlite").exists() and (out_dir / "stream.png").exists()

@@ -90,8 +90,8 @@ def demo(
     quick: Annotated[bool, typer.Option("--quick")] = False,
     video: Annotated[bool, typer.Option("--video")] = False,
 ) -> None:
-    """The main job: run the project's demo experiment and write its report folder."""
-    experiment(name="press-box", list_=False, quick=quick, seed=0, out=out, video=video, robot="sim", set_=None)
+    """The main job: a stream of heat cost allocators levered with one skill memory (levering-demo)."""
+    experiment(name="levering-demo", list_=False, quick=quick, seed=0, out=out, video=video, robot="sim", set_=None)
 
 
 @app.command()

@@ -1,0 +1,780 @@
+"""Adaptive robotic levering of a part out of its housing (seed A.7 §2.2–2.4, seed 5.2).
+
+The lever (a blade held by the gripper, :class:`~tactile_skills.sim.tools.LeverBladeTool`) is
+put into the gap between the part (a PCB) and the housing's wall, pressed under the part's edge
+and turned about the wall's top edge (the fulcrum) until the part's latches let go.
+
+Frames and signals
+------------------
+Everything geometric is expressed in the *object frame* of the device (origin and axes as in
+``docs/devices.md``: +x from the gap toward the part, +z up), which the skill knows only as a
+(noisy) estimate — :class:`LeverTarget`, what vision delivers. The blade's thickness lies along
+the TCP x axis, so it goes down the gap with TCP x = ±object x, TCP z = −object z (of the two
+ways round, the one nearer the robot's current wrist orientation). The *lever axis* — the
+seed's tool x axis ``x₁``, parallel to the fulcrum edge — is therefore our TCP **±y** axis,
+signed so that a positive turn about it leans the blade's top over the wall and lifts its tip.
+All forces come from :class:`~tactile_skills.robot.state.RobotState` (the robot's Jacobian
+estimate, or the flange F/T sensor with ``wrench_source="ft_sensor"``), re-expressed in the
+estimated object frame as A.7 eq. (1)–(2):
+
+* ``F_z`` — the housing pushing the tip up, ``+(R_objᵀ f_ext)_z`` (N);
+* ``F_x`` — the tip pushing the part along +x, ``−(R_objᵀ f_ext)_x`` (N);
+* ``M_x`` — the environment's torque on the lever about the lever axis at the TCP (N·m); the
+  fulcrum and the part resist the lever, so ``M_x < 0`` in contact (seed A.7 Fig. 4);
+* ``α`` — the lever angle: the blade's inclination below the object's horizontal plane (rad),
+  90° for a vertical blade; it *decreases* while the lever presses the part.
+
+Algorithm (initial run, no memory)
+----------------------------------
+1. §2.2 gap search: move ``approach_height`` above the estimated gap, descend along −z until
+   ``F_z > F_max``. If the tip travelled less than ``d_z,min`` it stopped on the wall or the part
+   instead of the housing's floor, and a new start is drawn, eq. (25):
+   ``[x, y] = [x₀, y₀] + [ε_x, ε_y]``, ``ε ~ N(0, σ²)``, ``σ = research_sigma · gap_width / 2``;
+   the walk is reflected back into one gap width around the vision estimate (beyond it the tip
+   would find the table outside the casing, as deep as the floor; a clipped walk would stick
+   to the wall at its bound).
+2. Part contact: move along +x of the object until ``F_x > F_max``.
+3. Fulcrum contact: turn about the lever axis through the tip (the reference put back on the
+   tip, so it is not pushed under the part) until ``M_x < −M_max``. The poses where the descent
+   began (``start``) and ended (``floor``) and the TCP pose now (``contact``) are kept in the
+   object frame.
+4. §2.3 levering: the lever angle follows eq. (26) about the lever axis,
+   ``φ(t) = g(t) + A sin(2π t / t_c)``, ``g(t) = offset_gain · A t / t_c``, while velocity-resolved
+   force control, eq. (27)–(28), ``ẋ = k_F (F_d − F_x)``, ``x ← x + ẋ Δt``, keeps ``F_d`` on the
+   part (``y``, ``z`` of the tip stay constant). The rotational stiffness ``lever_stiffness``
+   turns the angle the part withholds into torque, so a growing amplitude presses harder.
+5. Success (:class:`SuccessDetector`): eq. (29), a drop of the resisting torque by more than
+   ``M_max`` within the window ``t_w`` while the lever moves into the part (``α`` decreasing),
+   or the lever angle passing ``α_max`` (a loose part that never resisted). The amplitude
+   reached, ``g(t) + A``, is the result's ``amplitude``. After a torque drop the push in
+   progress is finished (a part held by several latches may have let go of one first).
+
+Adapted run (§2.4, with a :class:`LeverPrior` from the skill memory)
+--------------------------------------------------------------------
+Move to the recorded start, then at ``adapted_speed`` down the gap to the recorded floor point
+and into the recorded contact, ``contact_backoff`` short of it, with a short turn until the
+blade leans on the fulcrum (all mapped through the current estimate of the object frame;
+the straight line from the start to the contact would cut through the part's edge, under
+which the tip reaches), and lever with eq. (26) at the recorded amplitude and the shorter cycle
+time ``adapted_cycle_time`` (``k_F`` scaled alike). If the tip did not reach the contact, the
+search of §2.2 runs; if no success comes within ``adapted_cycles`` cycles, the adaptive
+levering of §2.3 continues from the recorded amplitude.
+
+:func:`recall` and :func:`remember` move a result in and out of the
+:class:`~tactile_skills.store.memory.SkillMemory` (``parameters``: the amplitude; contact poses
+``start``, ``floor`` and ``contact`` in the object frame; trajectory ``tcp_obj``).
+
+Parameters the seed does not give (:class:`LeverConfig`): ``F_max`` = 3 N (10× the force
+noise, below the 14 N impact of an 8 mm/s descent), ``M_max`` = 0.25 N·m (13× the 0.019 N·m
+σ of the estimated torque; the lightest release drops ~0.3 N·m), ``d_z,min`` = approach height
+− 2 mm (the PCB tops stand 4.1–5.6 mm above the floors), ``F_d`` = 2 N, ``k_F`` = 0.002 m/(N·s)
+(0.5 s time constant with the 1000 N/m stiffness), ``Δα_max`` = 8°, lever stiffness
+20 N·m/rad (a blocked 10° push is bounded at 3.5 N·m).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike
+from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt, model_validator
+
+from tactile_skills.config import Config
+from tactile_skills.control.reference import Reference
+from tactile_skills.geometry.frames import Pose
+from tactile_skills.geometry.rotations import (
+    FloatArray,
+    matrix_from_quat,
+    quat_conjugate,
+    quat_from_rotvec,
+    quat_multiply,
+)
+from tactile_skills.robot.state import RobotState
+from tactile_skills.skills.base import SkillRun
+from tactile_skills.skills.moves import hold, move_to, move_until
+from tactile_skills.store.memory import ContactPose, NotInMemoryError, SkillMemory
+
+#: Skill name in the skill memory.
+SKILL = "levering"
+#: TCP orientations in the object frame with the blade straight down its gap: π about object x
+#: (TCP x = object x), and the same turned by π about the blade (TCP x = −object x).
+DOWN_OBJ: tuple[FloatArray, FloatArray] = (np.array([0.0, 1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0, 0.0]))
+_M_Y = 4  # index of the torque about the TCP y axis in a TCP-frame wrench
+
+Verdict = Literal["torque_drop", "lever_angle"]
+Failure = Literal["gap_not_found", "part_not_found", "fulcrum_not_found", "no_release"]
+
+
+class LeverConfig(Config):
+    """Parameters of the levering skill (seed A.7 §2.2–2.4; values the seed gives are its own).
+
+    Search (§2.2):
+        approach_height: start of the descent above the estimated gap floor (m); clears the walls.
+        d_z_min: ``d_z,min``, the least descent that means the tip reached the floor (m).
+        f_max: ``F_max``, contact force threshold of the descent and the part search (N).
+        research_sigma: σ of eq. (25) as a fraction of the half gap width.
+        max_researches: re-searches before giving up.
+        descend_speed, search_speed: descent and +x speeds (m/s).
+        floor_clearance: the tip is lifted this far off the floor before the +x search (m).
+        search_distance: +x travel without contact that ends the part search (m).
+        rotate_speed_deg: turning speed of the fulcrum search (deg/s).
+        fulcrum_angle_max_deg: turn without fulcrum contact that ends the search (deg).
+        m_max: ``M_max``, the fulcrum-contact torque and the drop of eq. (29) (N·m).
+    Levering (§2.3):
+        amplitude_deg: ``A`` (deg), 10 in the seed.
+        cycle_time: ``t_c`` (s), 3 in the seed.
+        offset_gain: ``g(t) = offset_gain · A t / t_c``, 0.1 in the seed.
+        window: ``t_w`` of eq. (29) (s), 1.5 in the seed.
+        f_d: ``F_d``, the force kept on the part (N).
+        k_f: ``k_F`` of eq. (27) (m/(N·s)).
+        x_travel_max: bound of the force-controlled x excursion (m).
+        delta_alpha_max_deg: ``α_max = α₀ − Δα_max``, ``α₀`` the lever angle at contact (deg).
+        alpha_rate_tol_deg: the lever angle counts as decreasing below ``−alpha_rate_tol`` (deg/s).
+        max_cycles: cycles of eq. (26) without success before giving up.
+    Adaptation (§2.4):
+        adapted_cycle_time: ``t_c`` of adapted runs (s).
+        adapted_speed, adapted_angular_speed: speed of the direct move to the contact (m/s, rad/s).
+        adapted_cycles: cycles at the recorded amplitude before falling back to §2.3.
+        contact_tolerance: distance from the recorded contact that counts as reached (m).
+        contact_backoff: the adapted run stops this far short of the recorded contact along +x
+            and lets the force control of eq. (27) close in (m): a tip driven into the part's
+            support of another exemplar would wedge the blade.
+        adapted_rotate_speed_deg, adapted_turn_deg: the short turn that makes sure the blade
+            leans on the fulcrum after the direct move (deg/s, deg).
+    Control and sensing:
+        stiffness: Cartesian stiffness ``K`` of the reference (N/m ×3, N·m/rad ×3), isotropic
+            per block so it does not depend on the object's yaw.
+        lever_stiffness: rotational stiffness while levering (N·m/rad): it turns the commanded
+            angle into the torque on the part, so a growing amplitude presses harder.
+        wrench_source: ``estimate`` (Franka's ``K_F_ext_hat_K``) or ``ft_sensor`` (flange F/T).
+        trace_rate: sample rate of the recorded TCP trajectory (Hz).
+    """
+
+    approach_height: PositiveFloat = Field(0.025, le=0.2)
+    d_z_min: PositiveFloat = Field(0.023, le=0.2)
+    f_max: PositiveFloat = Field(3.0, le=50.0)
+    research_sigma: PositiveFloat = Field(0.5, le=5.0)
+    max_researches: NonNegativeInt = Field(25, le=500)
+    descend_speed: PositiveFloat = Field(0.008, le=0.05)
+    search_speed: PositiveFloat = Field(0.004, le=0.05)
+    floor_clearance: float = Field(0.0005, ge=0.0, le=0.005)
+    search_distance: PositiveFloat = Field(0.008, le=0.05)
+    rotate_speed_deg: PositiveFloat = Field(6.0, le=60.0)
+    fulcrum_angle_max_deg: PositiveFloat = Field(35.0, le=80.0)
+    m_max: PositiveFloat = Field(0.25, le=10.0)
+    amplitude_deg: PositiveFloat = Field(10.0, le=45.0)
+    cycle_time: PositiveFloat = Field(3.0, le=60.0)
+    offset_gain: float = Field(0.1, ge=0.0, le=2.0)
+    window: PositiveFloat = Field(1.5, le=30.0)
+    f_d: float = Field(2.0, ge=0.0, le=50.0)
+    k_f: float = Field(0.002, ge=0.0, le=0.1)
+    x_travel_max: PositiveFloat = Field(0.0015, le=0.02)
+    delta_alpha_max_deg: PositiveFloat = Field(8.0, le=90.0)
+    alpha_rate_tol_deg: PositiveFloat = Field(2.0, le=90.0)
+    max_cycles: PositiveInt = Field(8, le=100)
+    adapted_cycle_time: PositiveFloat = Field(1.5, le=60.0)
+    adapted_speed: PositiveFloat = Field(0.05, le=0.3)
+    adapted_angular_speed: PositiveFloat = Field(0.3, le=3.0)
+    adapted_cycles: PositiveInt = Field(2, le=100)
+    contact_tolerance: PositiveFloat = Field(0.002, le=0.02)
+    contact_backoff: float = Field(0.0005, ge=0.0, le=0.005)
+    adapted_rotate_speed_deg: PositiveFloat = Field(10.0, le=90.0)
+    adapted_turn_deg: PositiveFloat = Field(10.0, le=45.0)
+    stiffness: tuple[float, float, float, float, float, float] = (1000.0, 1000.0, 1000.0, 150.0, 150.0, 150.0)
+    lever_stiffness: PositiveFloat = Field(20.0, le=1000.0)
+    wrench_source: Literal["estimate", "ft_sensor"] = "estimate"
+    trace_rate: PositiveFloat = Field(50.0, le=1000.0)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> LeverConfig:
+        if self.d_z_min >= self.approach_height:
+            raise ValueError(f"d_z_min {self.d_z_min} m must be below approach_height {self.approach_height} m")
+        k = self.stiffness
+        if min(k) <= 0.0 or len(set(k[:3])) != 1 or len(set(k[3:])) != 1:
+            raise ValueError(f"stiffness must be positive and equal within the translational and the rotational "
+                             f"block, got {list(k)}")
+        return self
+
+    @property
+    def amplitude(self) -> float:
+        """``A`` (rad)."""
+        return math.radians(self.amplitude_deg)
+
+
+@dataclass(frozen=True)
+class LeverTarget:
+    """What vision tells the skill about the device — estimates, not truth.
+
+    Attributes:
+        frame: estimated pose of the object frame in ``O``.
+        gap: estimated centre of the gap on the housing's floor, in the object frame (m).
+        gap_width: estimated width of the gap along the object's x axis (m).
+    """
+
+    frame: Pose
+    gap: tuple[float, float, float]
+    gap_width: float
+
+
+@dataclass(frozen=True)
+class LeverPoses:
+    """The TCP poses a search found, in the object frame (what §2.4 reuses).
+
+    Attributes:
+        start: above the gap, where the descent began.
+        floor: the tip on the housing's floor, where the descent ended.
+        contact: the lever touching part and fulcrum, where levering began.
+    """
+
+    start: ContactPose
+    floor: ContactPose
+    contact: ContactPose
+
+
+@dataclass(frozen=True)
+class LeverPrior:
+    """What an earlier successful run on the same device type left in the skill memory.
+
+    Attributes:
+        amplitude: the amplitude ``g(t) + A`` at success (rad).
+        poses: the poses its search found.
+    """
+
+    amplitude: float
+    poses: LeverPoses
+
+
+@dataclass
+class LeverResult:
+    """The skill's own account of a run (robot sensing only).
+
+    Attributes:
+        success: the skill's verdict.
+        reason: the verdict's ground (``torque_drop`` eq. (29), ``lever_angle`` α_max) or the failure.
+        adapted: the run started from a :class:`LeverPrior`.
+        fell_back: an adapted run had to search (``search``) or to keep levering (``lever``).
+        researches: re-searches of eq. (25).
+        duration_s: time from the start of the levering action (the tip above the gap) to the verdict (s).
+        total_s: time from the start of the skill to the verdict (s).
+        amplitude: ``g(t) + A`` at the verdict (rad).
+        peak_m_x: the most negative ``M_x`` while levering, up to the verdict (N·m).
+        poses: the poses found by the search or taken from the prior (``None`` if not all reached).
+        phase_times: robot time at which each phase began (s, from the skill's start).
+        trajectory: the TCP in the object frame while levering, ``(T, 5)``: t (s, from the start
+            of the levering action), x, y, z (m), α (rad).
+    """
+
+    success: bool
+    reason: Verdict | Failure
+    adapted: bool
+    fell_back: Literal["", "search", "lever"]
+    researches: int
+    duration_s: float
+    total_s: float
+    amplitude: float
+    peak_m_x: float
+    poses: LeverPoses | None
+    phase_times: dict[str, float] = field(default_factory=dict)
+    trajectory: FloatArray = field(default_factory=lambda: np.zeros((0, 5)))
+
+
+def reflect_into(point: FloatArray, centre: FloatArray, half_width: float) -> FloatArray:
+    """Reflect ``point`` (in place) at the bounds ``centre ± half_width``, per coordinate."""
+    offset = point - centre
+    for _ in range(2):
+        offset = np.where(offset > half_width, 2 * half_width - offset, offset)
+        offset = np.where(offset < -half_width, -2 * half_width - offset, offset)
+    np.add(centre, np.clip(offset, -half_width, half_width), out=point)
+    return point
+
+
+class ObjectFrame:
+    """An estimated object frame and the robot's sensing re-expressed in it (seed A.7 eq. (1)–(5)).
+
+    Args:
+        pose: the (vision) estimate of the object frame in ``O``.
+        wrench_source: ``estimate`` — the robot's Jacobian estimate ``K_F_ext_hat_K`` — or
+            ``ft_sensor``, the flange F/T sensor (both at the TCP, in the TCP frame).
+
+    Attributes:
+        p, q, R: the frame's origin (m), orientation (w, x, y, z) and rotation matrix in ``O``.
+    """
+
+    def __init__(self, pose: Pose, wrench_source: Literal["estimate", "ft_sensor"] = "estimate") -> None:
+        self.pose = pose
+        self.p = np.asarray(pose.p, dtype=float)
+        self.q = np.asarray(pose.q, dtype=float)
+        self.R = pose.R
+        self.ft = wrench_source == "ft_sensor"
+        self._f = np.zeros(3)
+        self._f_obj = np.zeros(3)
+        self._d = np.zeros(3)
+
+    def wrench_tcp(self, state: RobotState) -> FloatArray:
+        """The environment's wrench on the tool at the TCP, TCP frame (N, N·m), ``(6,)``."""
+        return state.wrench_ft_tcp if self.ft else state.wrench_ext_tcp
+
+    def force(self, state: RobotState) -> FloatArray:
+        """The environment's force on the tool in the object frame (N), ``(3,)``; a reused buffer.
+        Eq. (1)–(2): ``f_obj = R_objᵀ R_tcp f_tcp``."""
+        np.dot(state.R, self.wrench_tcp(state)[:3], out=self._f)
+        return np.dot(self.R.T, self._f, out=self._f_obj)
+
+    def local(self, p: FloatArray, out: FloatArray | None = None) -> FloatArray:
+        """A point of ``O`` in the object frame (m), ``(3,)``; ``out`` may alias ``p``."""
+        out = np.empty(3) if out is None else out
+        np.subtract(p, self.p, out=self._d)
+        return np.dot(self.R.T, self._d, out=out)
+
+    def point(self, p_obj: ArrayLike) -> FloatArray:
+        """A point of the object frame in ``O`` (m), eq. (5)."""
+        return self.pose.apply(np.asarray(p_obj, dtype=float))
+
+    def orientation(self, q_obj: ArrayLike) -> FloatArray:
+        """An orientation given in the object frame, in ``O``."""
+        return quat_multiply(self.q, np.asarray(q_obj, dtype=float))
+
+    def pose_of(self, p: FloatArray, quat: FloatArray) -> ContactPose:
+        """A TCP pose in ``O`` as a :class:`ContactPose` in the object frame."""
+        return ContactPose.of(self.local(p), quat_multiply(quat_conjugate(self.q), quat))
+
+    def grip(self, quat_now: FloatArray, turn: float = 0.0) -> FloatArray:
+        """The tool straight down the object's −z with TCP x = ±object x — of the two, the one
+        nearer ``quat_now`` — its tip then turned by ``turn`` (rad) toward −x of the object."""
+        options = [self.orientation(quat_multiply(q, quat_from_rotvec([0.0, sign * turn, 0.0])))
+                   for q, sign in zip(DOWN_OBJ, (-1.0, 1.0), strict=True)]
+        return max(options, key=lambda q: abs(float(q @ quat_now)))
+
+    def from_pose(self, pose: ContactPose) -> tuple[FloatArray, FloatArray]:
+        """A :class:`ContactPose` of the object frame as position and orientation in ``O``."""
+        return self.point(pose.position), self.orientation(pose.quat)
+
+
+class SuccessDetector:
+    """Seed A.7 eq. (29) and the loose-part condition, sample by sample.
+
+    The resisting torque ``R = −M_x`` is kept over the sliding window ``W = {t_k − t_w … t_k}``,
+    restricted to the current push: it empties whenever the commanded stroke turns toward the
+    part (``pushing`` rises), and stops counting ``grace`` seconds after the stroke turned back.
+    Success is declared when
+
+    * ``max_W R − R(t_k) > M_max`` while the lever angle decreases (``α̇ < −rate_tol``, the lever
+      moving into the part) — eq. (29) with the minimum taken after the maximum: a sharp drop
+      shortly after a peak (seed 5.2). A push's own rise (the maximum after the minimum), the
+      return stroke (α increasing) and the unloading at the top of a stroke against a part that
+      still holds (α not decreasing) do not count; a part that gives way lets the loaded lever
+      spring forward, so a release at the top of a stroke (within ``grace``) still counts; or
+    * the lever angle passes ``α_max`` (``α < α_max``): the part was loose and never resisted.
+
+    Args:
+        m_max: ``M_max`` (N·m).
+        window: ``t_w`` (s).
+        dt: sample period (s).
+        rate_tol: how fast the lever angle must fall to count as decreasing (rad/s).
+        grace: how long after a push the window still counts (s).
+
+    Attributes:
+        drop: ``max_W R − R(t_k)`` of the last sample (N·m).
+    """
+
+    def __init__(self, m_max: float, window: float, dt: float, rate_tol: float, grace: float = 0.25) -> None:
+        self.m_max = float(m_max)
+        self.rate_tol = float(rate_tol)
+        self._buf = np.full(max(1, round(window / dt)), -np.inf)
+        self._grace = max(0, round(grace / dt))
+        self._k = 0
+        self._since_push = 0
+        self._pushing = False
+        self.alpha_max = -math.inf
+        self.drop = 0.0
+
+    def reset(self, alpha_max: float) -> None:
+        """Start a levering action whose loose-part angle is ``alpha_max`` (rad)."""
+        self._buf.fill(-np.inf)
+        self._pushing = False
+        self._since_push = 0
+        self.alpha_max = float(alpha_max)
+        self.drop = 0.0
+
+    def update(self, m_x: float, pushing: bool, alpha: float, alpha_rate: float) -> Verdict | None:
+        """Feed one sample.
+
+        Args:
+            m_x: ``M_x`` (N·m).
+            pushing: the commanded stroke goes toward the part (``φ̇ > 0``).
+            alpha: the measured lever angle ``α`` (rad).
+            alpha_rate: its rate ``α̇`` (rad/s).
+        """
+        if alpha < self.alpha_max:
+            return "lever_angle"
+        if pushing and not self._pushing:
+            self._buf.fill(-np.inf)
+        self._pushing = pushing
+        self._since_push = 0 if pushing else self._since_push + 1
+        if self._since_push > self._grace:
+            self.drop = 0.0
+            return None
+        resist = -m_x
+        self._buf[self._k] = resist
+        self._k = (self._k + 1) % self._buf.size
+        self.drop = float(self._buf.max()) - resist
+        return "torque_drop" if self.drop > self.m_max and alpha_rate < -self.rate_tol else None
+
+
+class _Trace:
+    """The TCP in the object frame at a fixed rate, into a preallocated growing buffer."""
+
+    def __init__(self, rate: float) -> None:
+        self.period = 1.0 / rate
+        self._rows = np.zeros((1024, 5))
+        self._n = 0
+        self._next = 0.0
+
+    def add(self, t: float, p_obj: FloatArray, alpha: float) -> None:
+        if t + 1e-9 < self._next:
+            return
+        self._next = t + self.period
+        if self._n == len(self._rows):
+            self._rows = np.concatenate((self._rows, np.zeros_like(self._rows)))
+        row = self._rows[self._n]
+        row[0] = t
+        row[1:4] = p_obj
+        row[4] = alpha
+        self._n += 1
+
+    def array(self) -> FloatArray:
+        return self._rows[: self._n].copy()
+
+
+class Levering:
+    """The levering skill of the module docstring.
+
+    Args:
+        target: the vision estimate of the device.
+        config: the parameters.
+        prior: what the memory holds for this device type (``None``: the initial, adaptive run).
+        seed: seed of the stochastic re-search, eq. (25).
+        dt: control period (s).
+    """
+
+    name = SKILL
+    signal_names = ("F_x", "F_z", "M_x", "phi", "alpha", "drop")
+
+    def __init__(self, target: LeverTarget, config: LeverConfig | None = None, prior: LeverPrior | None = None,
+                 seed: int = 0, dt: float = 0.001) -> None:
+        self.target = target
+        self.config = config or LeverConfig()
+        self.prior = prior
+        self.dt = dt
+        self.signals = np.zeros(len(self.signal_names))
+        self._rng = np.random.default_rng(seed)
+        self.frame = ObjectFrame(target.frame, self.config.wrench_source)
+        self._R_obj = self.frame.R
+        self._q_down = self.frame.orientation(DOWN_OBJ[0])
+        self._axis_tcp = np.array([0.0, 1.0, 0.0])
+        self._detector = SuccessDetector(self.config.m_max, self.config.window, dt,
+                                         math.radians(self.config.alpha_rate_tol_deg))
+        self._trace = _Trace(self.config.trace_rate)
+        self._p_rel = np.zeros(3)
+        self._dq = np.zeros(4)
+        self._q_c = np.zeros(4)
+        self._axis_O = np.zeros(3)
+        self._researches = 0
+        self._peak_m_x = 0.0
+        self._t0 = 0.0
+        self._t_action = math.inf
+        self._t_verdict: float | None = None
+        self._phase_times: dict[str, float] = {}
+
+    # -- measurements (robot sensing, re-expressed in the estimated object frame) ------------
+
+    def _measure(self, state: RobotState) -> None:
+        """Refresh the signals ``F_x``, ``F_z``, ``M_x`` and ``α`` from the state."""
+        f_obj = self.frame.force(state)
+        sig = self.signals
+        sig[0] = -f_obj[0]
+        sig[1] = f_obj[2]
+        sig[2] = self._axis_tcp[1] * self.frame.wrench_tcp(state)[_M_Y]
+        sig[4] = self.lever_angle(state)
+
+    def lever_angle(self, state: RobotState) -> float:
+        """``α``: the blade's inclination below the estimated object's horizontal plane (rad)."""
+        R, Ro = state.R, self._R_obj
+        up = R[0, 2] * Ro[0, 2] + R[1, 2] * Ro[1, 2] + R[2, 2] * Ro[2, 2]
+        return math.asin(max(-1.0, min(1.0, -up)))
+
+    def _grip(self, quat: FloatArray) -> None:
+        """Take the lever axis as ±TCP y so that a positive turn leans the blade's top toward −x
+        of the object, for a blade held with orientation ``quat`` (either way round)."""
+        x_tcp = matrix_from_quat(quat)[:, 0]
+        self._axis_tcp[1] = 1.0 if float(x_tcp @ self._R_obj[:, 0]) > 0.0 else -1.0
+
+    def _phase(self, ref: Reference, state: RobotState, name: str) -> None:
+        ref.phase = name
+        self._phase_times.setdefault(name, state.t - self._t0)
+
+    # -- the skill --------------------------------------------------------------------------
+
+    def run(self, state: RobotState) -> SkillRun[LeverResult]:
+        """Measure every tick (signals, trajectory), around the phases of :meth:`_act`."""
+        self._measure(state)
+        action = self._act(state)
+        ref = next(action)
+        while True:
+            state = yield ref
+            self._measure(state)
+            if state.t >= self._t_action:
+                p_obj = self.frame.local(state.p, self._p_rel)
+                self._trace.add(state.t - self._t_action, p_obj, float(self.signals[4]))
+            try:
+                ref = action.send(state)
+            except StopIteration as done:
+                result: LeverResult = done.value
+                return result
+
+    def _act(self, state: RobotState) -> SkillRun[LeverResult]:
+        cfg = self.config
+        self._t0 = state.t
+        ref = Reference.hold(state, np.asarray(cfg.stiffness), phase="approach")
+        prior = self.prior
+        fell_back: Literal["", "search", "lever"] = ""
+        poses: LeverPoses | Failure | None = None
+        verdict: Verdict | Failure | None = None
+        amplitude = cfg.amplitude if prior is None else prior.amplitude
+        if prior is not None:
+            state, reached = yield from self._to_contact(ref, state, prior.poses)
+            if reached:
+                poses = prior.poses
+                state, verdict, amplitude = yield from self._lever(ref, state, amplitude, cfg.adapted_cycle_time,
+                                                                   cfg.adapted_cycles)
+                if verdict is None:
+                    fell_back = "lever"
+                    p_c, q_c = self.frame.from_pose(poses.contact)
+                    state = yield from move_to(ref, state, p_c, q_c, speed=cfg.adapted_speed,
+                                               angular_speed=cfg.adapted_angular_speed)
+            else:
+                fell_back = "search"
+        if poses is None:
+            state, poses = yield from self._search(ref, state)
+        if isinstance(poses, str):
+            verdict = poses
+        elif verdict is None:
+            state, verdict, amplitude = yield from self._lever(ref, state, amplitude, cfg.cycle_time, cfg.max_cycles)
+        success = verdict in ("torque_drop", "lever_angle")
+        result = self._result(state, success, verdict or "no_release", fell_back, amplitude,
+                              None if isinstance(poses, str) else poses)
+        yield from self._retract(ref, state)
+        return result
+
+    def _to_contact(self, ref: Reference, state: RobotState, poses: LeverPoses) -> SkillRun[tuple[RobotState, bool]]:
+        """§2.4: to the recorded start, down the gap and into the recorded contact without searching.
+
+        Returns whether the tip got within ``contact_tolerance`` of the contact; if so, a short
+        fast turn then makes sure the blade leans on the fulcrum (a device of the type may put its
+        wall a little further than the one the poses were learned on)."""
+        cfg = self.config
+        p_s, q_s = self.frame.from_pose(poses.start)
+        self._grip(q_s)
+        state = yield from move_to(ref, state, p_s, q_s, speed=0.15, phase="approach")
+        self._t_action = state.t
+        p_f, q_f = self.frame.from_pose(poses.floor)
+        self._phase(ref, state, "to_contact")
+        state = yield from move_to(ref, state, p_f, q_f, speed=cfg.adapted_speed)
+        p_c, q_c = self.frame.from_pose(poses.contact)
+        p_c -= cfg.contact_backoff * self._R_obj[:, 0]
+        state = yield from move_to(ref, state, p_c, q_c, speed=cfg.adapted_speed,
+                                   angular_speed=cfg.adapted_angular_speed)
+        state = yield from hold(ref, state, 0.1)
+        if float(np.linalg.norm(state.p - p_c)) >= cfg.contact_tolerance:
+            return state, False
+        state, _ = yield from self._turn_until_fulcrum(ref, state, cfg.adapted_rotate_speed_deg, cfg.adapted_turn_deg)
+        return state, True
+
+    def _result(self, state: RobotState, success: bool, reason: Verdict | Failure,
+                fell_back: Literal["", "search", "lever"], amplitude: float, poses: LeverPoses | None) -> LeverResult:
+        t_end = self._t_verdict if self._t_verdict is not None else state.t
+        t_action = min(self._t_action, t_end)
+        return LeverResult(success=success, reason=reason, adapted=self.prior is not None, fell_back=fell_back,
+                           researches=self._researches, duration_s=t_end - t_action,
+                           total_s=t_end - self._t0, amplitude=amplitude, peak_m_x=self._peak_m_x,
+                           poses=poses, phase_times=dict(self._phase_times),
+                           trajectory=self._trace.array())
+
+    # -- §2.2: gap, part and fulcrum ----------------------------------------------------------
+
+    def _search(self, ref: Reference,
+                state: RobotState) -> SkillRun[tuple[RobotState, LeverPoses | Failure]]:
+        cfg = self.config
+        gap = np.asarray(self.target.gap, dtype=float)
+        sigma = cfg.research_sigma * self.target.gap_width / 2.0
+        xy = gap[:2].copy()
+        self._q_down = self.frame.grip(state.quat)
+        self._grip(self._q_down)
+        while True:
+            start_obj = np.array([xy[0], xy[1], gap[2] + cfg.approach_height])
+            p_start = self.frame.point(start_obj)
+            phase = "research" if self._researches else "approach"
+            state = yield from move_to(ref, state, p_start, self._q_down, speed=0.1, phase=phase)
+            state = yield from hold(ref, state, 0.2)
+            self._t_action = min(self._t_action, state.t)
+            self._phase(ref, state, "descend")
+            state, hit = yield from move_until(ref, state, -cfg.descend_speed * self._R_obj[:, 2],
+                                               self._floor_contact, cfg.approach_height + 0.01)
+            travel = float(self._R_obj[:, 2] @ (p_start - state.p))
+            if hit and travel >= cfg.d_z_min:
+                break
+            if self._researches >= cfg.max_researches:
+                return state, "gap_not_found"
+            self._researches += 1
+            xy += self._rng.normal(0.0, sigma, 2)
+            reflect_into(xy, gap[:2], self.target.gap_width)
+            self._phase_times.setdefault("research", state.t - self._t0)
+        start = self.frame.pose_of(p_start, self._q_down)
+        floor = self.frame.pose_of(state.p, state.quat)
+        self._phase(ref, state, "part_search")
+        ref.p_d[:] = state.p + cfg.floor_clearance * self._R_obj[:, 2]
+        state = yield from hold(ref, state, 0.2)
+        state, touched = yield from move_until(ref, state, cfg.search_speed * self._R_obj[:, 0], self._part_contact,
+                                               cfg.search_distance)
+        if not touched:
+            return state, "part_not_found"
+        self._phase(ref, state, "fulcrum_search")
+        ref.p_d[:] = state.p  # turn about the tip where it touched, without pushing it under the part
+        state, leaning = yield from self._turn_until_fulcrum(ref, state, cfg.rotate_speed_deg,
+                                                             cfg.fulcrum_angle_max_deg)
+        if not leaning:
+            return state, "fulcrum_not_found"
+        return state, LeverPoses(start, floor, self.frame.pose_of(state.p, state.quat))
+
+    def _floor_contact(self, state: RobotState) -> bool:
+        return bool(self.signals[1] > self.config.f_max)
+
+    def _part_contact(self, state: RobotState) -> bool:
+        return bool(self.signals[0] > self.config.f_max)
+
+    def _turn_until_fulcrum(self, ref: Reference, state: RobotState, speed_deg: float,
+                            max_deg: float) -> SkillRun[tuple[RobotState, bool]]:
+        """Turn the reference about the lever axis through the tip at ``speed_deg`` (deg/s) until
+        ``M_x < −M_max``; ``False`` if ``max_deg`` passed first."""
+        cfg = self.config
+        q0 = ref.quat_d.copy()
+        rate = math.radians(speed_deg)
+        beta_max = math.radians(max_deg)
+        self._set_axis(q0)
+        ref.twist_d[3:] = self._axis_O * rate
+        t0 = state.t
+        while True:
+            if self.signals[2] < -cfg.m_max:
+                ref.twist_d[:] = 0.0
+                return state, True
+            beta = rate * (state.t - t0)
+            if beta > beta_max:
+                ref.twist_d[:] = 0.0
+                return state, False
+            self._turn(ref, q0, beta)
+            state = yield ref
+
+    # -- §2.3: the sinusoidal levering with force control ----------------------------------
+
+    def _set_axis(self, q: FloatArray) -> None:
+        """The lever axis in ``O`` for TCP orientation ``q``."""
+        mujoco.mju_rotVecQuat(self._axis_O, self._axis_tcp, q)
+
+    def _turn(self, ref: Reference, q0: FloatArray, angle: float) -> None:
+        """``quat_d = q0 ⊗ exp(angle · lever axis)`` (a turn about the TCP's lever axis)."""
+        mujoco.mju_axisAngle2Quat(self._dq, self._axis_tcp, angle)
+        mujoco.mju_mulQuat(ref.quat_d, q0, self._dq)
+
+    def _lever(self, ref: Reference, state: RobotState, amplitude: float, t_c: float,
+               max_cycles: int) -> SkillRun[tuple[RobotState, Verdict | None, float]]:
+        """Eq. (26)–(29) from the current contact; returns the verdict (``None``: no success) and ``g + A``
+        at the verdict. A torque drop ends the push in progress first: a part held by several
+        latches may have let go of only the first."""
+        cfg = self.config
+        self._phase(ref, state, "lever")
+        q_c = self._q_c
+        q_c[:] = ref.quat_d
+        self._set_axis(q_c)
+        p_c = ref.p_d.copy()
+        x_axis = self._R_obj[:, 0]
+        alpha0 = self.lever_angle(state)
+        detector = self._detector
+        detector.reset(alpha0 - math.radians(cfg.delta_alpha_max_deg))
+        omega = 2.0 * math.pi / t_c
+        g_rate = cfg.offset_gain * amplitude / t_c
+        k_f = cfg.k_f * cfg.cycle_time / t_c
+        ref.stiffness[3:] = cfg.lever_stiffness
+        dx = 0.0
+        t0 = state.t
+        t_end = max_cycles * t_c
+        sig = self.signals
+        verdict: Verdict | None = None
+        reached = amplitude
+        while True:
+            t = state.t - t0
+            m_x = float(sig[2])
+            if verdict is None:
+                self._peak_m_x = min(self._peak_m_x, m_x)
+            s, c = math.sin(omega * t), math.cos(omega * t)
+            phi = g_rate * t + amplitude * s
+            phi_rate = g_rate + amplitude * omega * c
+            alpha_rate = -float(self._axis_O @ state.twist[3:])
+            sig[3] = phi
+            if verdict is None:
+                verdict = detector.update(m_x, phi_rate > 0.0, float(sig[4]), alpha_rate)
+                sig[5] = detector.drop
+                if verdict is not None:
+                    self._t_verdict = state.t
+                    reached = g_rate * t + amplitude
+            if (verdict is not None and (verdict == "lever_angle" or phi_rate <= 0.0)) or t >= t_end:
+                ref.stiffness[3:] = cfg.stiffness[3]
+                return state, verdict, reached if verdict is not None else g_rate * t + amplitude
+            dx += k_f * (cfg.f_d - float(sig[0])) * self.dt
+            dx = min(max(dx, -cfg.x_travel_max), cfg.x_travel_max)
+            np.multiply(x_axis, dx, out=ref.p_d)
+            ref.p_d += p_c
+            self._turn(ref, q_c, phi)
+            state = yield ref
+
+    def _retract(self, ref: Reference, state: RobotState) -> SkillRun[RobotState]:
+        """Lift the blade straight out of the gap."""
+        up = ref.p_d + self.config.approach_height * self._R_obj[:, 2]
+        return (yield from move_to(ref, state, up, speed=0.05, phase="retract"))
+
+
+# -- the skill memory ---------------------------------------------------------------------------
+
+
+def recall(memory: SkillMemory, device_type: str) -> LeverPrior | None:
+    """The :class:`LeverPrior` stored for ``device_type``, or ``None`` if it has not been learned."""
+    try:
+        record = memory.load(device_type, SKILL)
+    except NotInMemoryError:
+        return None
+    poses = record.contact_poses
+    if "amplitude_rad" not in record.parameters or not {"start", "floor", "contact"} <= poses.keys():
+        return None
+    return LeverPrior(float(record.parameters["amplitude_rad"]),
+                      LeverPoses(poses["start"], poses["floor"], poses["contact"]))
+
+
+def remember(memory: SkillMemory, device_type: str, result: LeverResult) -> None:
+    """Record a run's outcome. A successful run that had to adapt (an initial run, or an adapted
+    run that fell back) stores its amplitude ``g(t) + A`` — the largest seen for the type
+    (§2.4) — its poses and its trajectory as the type's :class:`LeverPrior`."""
+    memory.record_outcome(device_type, SKILL, result.success, result.duration_s,
+                          {"reason": result.reason, "adapted": result.adapted, "fell_back": result.fell_back,
+                           "researches": result.researches, "amplitude_deg": math.degrees(result.amplitude),
+                           "peak_m_x": result.peak_m_x})
+    if not result.success or result.poses is None or (result.adapted and not result.fell_back):
+        return
+    known = recall(memory, device_type)
+    amplitude = max(result.amplitude, known.amplitude) if known is not None else result.amplitude
+    p = result.poses
+    memory.save(device_type, SKILL, {"amplitude_rad": amplitude, "amplitude_deg": math.degrees(amplitude)},
+                contact_poses={"start": p.start, "floor": p.floor, "contact": p.contact},
+                trajectories={"tcp_obj": result.trajectory})
