@@ -703,7 +703,7 @@ def _device_experiment(ctx: ExperimentContext, task: str) -> tuple[list[DeviceOu
     ctx.progress(f"{task} runs", 0.1)
     outcomes = parallel_map(run_device_trial, device_trials(ctx, task, noise))
     metrics = {**device_stats(outcomes), "randomised": device_stats(outcomes, randomised=True),
-               "noise": noise.model_dump(), "runs": [o.summary() for o in outcomes]}
+               "noise": noise.model_dump(), "trials": [o.summary() for o in outcomes]}
     return outcomes, metrics
 
 
