@@ -418,6 +418,7 @@ def test_tick_timing_and_success_rate(fake: types.ModuleType) -> None:
         robot.write(np.zeros(7))
     timing = robot.tick_timing()
     assert timing.ticks == 150 and 0.0 < timing.median_us <= timing.p99_us <= timing.max_us
+    assert 0.0 < timing.cpu_median_us <= timing.cpu_p99_us
     assert robot.success_rate == 0.97 and robot.min_success_rate == 0.97
 
 

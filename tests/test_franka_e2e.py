@@ -221,7 +221,8 @@ class Moves:
 def assert_timing(robot: FrankaRobot) -> None:
     timing = robot.tick_timing()
     print(f"\nper-tick time of our code: median {timing.median_us:.0f} µs, p99 {timing.p99_us:.0f} µs, "
-          f"max {timing.max_us:.0f} µs over {timing.ticks} ticks")
+          f"max {timing.max_us:.0f} µs over {timing.ticks} ticks; CPU time median {timing.cpu_median_us:.0f} µs, "
+          f"p99 {timing.cpu_p99_us:.0f} µs")
     assert timing.ticks > 1000
     # The targets are median <= 100 µs and p99 <= 250 µs; these bounds leave room for a shared
     # 2-core machine that also runs the simulator, but fail on a tick that misses the 1 ms period.

@@ -109,7 +109,8 @@ def _run(spec: str, robot_config: Path | None, scene: Path | None, log: Path | N
         typer.echo(f"result: {result.skill_result}")
     if timing is not None:
         t = timing()
-        typer.echo(f"our code per tick: median {t.median_us:.0f} µs, p99 {t.p99_us:.0f} µs over {t.ticks} ticks")
+        typer.echo(f"our code per tick: median {t.median_us:.0f} µs, p99 {t.p99_us:.0f} µs over {t.ticks} ticks "
+                   f"(CPU time: median {t.cpu_median_us:.0f} µs, p99 {t.cpu_p99_us:.0f} µs)")
     if not result.completed:
         raise typer.Exit(1)
 

@@ -48,7 +48,9 @@ bounded in robot time still ends, and :meth:`~FrankaRobot.write` sends nothing.
 
 :meth:`FrankaRobot.tick_timing` reports the time our code takes per tick, from ``readOnce``
 returning to ``writeOnce`` returning (state mapping, skill, controller, safety, send), without
-the blocking wait for the next state.
+the blocking wait for the next state: wall-clock time (what the 1 kHz deadline sees) and this
+thread's CPU time (``CLOCK_THREAD_CPUTIME_ID``: the work itself, without the time the scheduler
+gave other processes — on a shared machine, e.g. a simulator on the same cores, the two differ).
 """
 
 from __future__ import annotations
@@ -190,12 +192,15 @@ class RobotFault(StrEnum):
 
 @dataclass(frozen=True)
 class TickTiming:
-    """Per-tick time of our code (µs) over the last ``ticks`` ticks (at most 65536)."""
+    """Per-tick time of our code (µs) over the last ``ticks`` ticks (at most 65536): wall clock
+    (``median_us``, ``p99_us``, ``max_us``) and the thread's CPU time (``cpu_*``)."""
 
     ticks: int
     median_us: float
     p99_us: float
     max_us: float
+    cpu_median_us: float = 0.0
+    cpu_p99_us: float = 0.0
 
 
 class FrankaSafety(SafetyLayer):
@@ -304,6 +309,8 @@ class FrankaRobot:
         self._tick_ns = np.zeros(_TIMING_WINDOW, dtype=np.int64)
         self._ticks = 0
         self._tick_start = 0
+        self._tick_cpu = np.zeros(_TIMING_WINDOW, dtype=np.int64)
+        self._tick_cpu_start = 0
         self._t_origin: float | None = None
         self._pending = False
         rt = pf.RealtimeConfig.kEnforce if config.realtime else pf.RealtimeConfig.kIgnore
@@ -353,6 +360,7 @@ class FrankaRobot:
             self._latch_error(e)
             return self.read()
         self._tick_start = time.perf_counter_ns()
+        self._tick_cpu_start = time.thread_time_ns()
         self._pending = True
         self._fill(s)
         return self.state
@@ -400,7 +408,9 @@ class FrankaRobot:
             return
         self._pending = False
         self.state.tau_cmd[:] = sent
-        self._tick_ns[self._ticks % _TIMING_WINDOW] = time.perf_counter_ns() - self._tick_start
+        i = self._ticks % _TIMING_WINDOW
+        self._tick_ns[i] = time.perf_counter_ns() - self._tick_start
+        self._tick_cpu[i] = time.thread_time_ns() - self._tick_cpu_start
         self._ticks += 1
 
     @property
@@ -413,8 +423,9 @@ class FrankaRobot:
         n = min(self._ticks, _TIMING_WINDOW)
         if n == 0:
             return TickTiming(0, 0.0, 0.0, 0.0)
-        us = self._tick_ns[:n] / 1000.0
-        return TickTiming(n, float(np.median(us)), float(np.percentile(us, 99)), float(us.max()))
+        us, cpu = self._tick_ns[:n] / 1000.0, self._tick_cpu[:n] / 1000.0
+        return TickTiming(n, float(np.median(us)), float(np.percentile(us, 99)), float(us.max()),
+                          float(np.median(cpu)), float(np.percentile(cpu, 99)))
 
     def close(self) -> None:
         """Finish torque control holding the last torque; the robot then holds its pose itself.
