@@ -87,6 +87,18 @@ def test_learns_the_shortest_route_of_a_known_graph() -> None:
     assert all(r.reached_goal for r in records)
 
 
+def test_an_untrained_tie_is_no_greedy_plan() -> None:
+    env = GraphEnvironment(diamond())
+    learner = QLearner(QLearningConfig(reward_over_steps=False), seed=0)
+    assert learner.greedy_plan(env) is None  # every Q is 0: the first-listed edge is no decision
+    for _ in range(40):
+        learner.episode(env)
+    greedy = learner.greedy_plan(env)
+    assert greedy is not None
+    edges, nodes = greedy
+    assert nodes == [1, 2, 4] and len(edges) == 2
+
+
 def test_seed_maze_converges_within_five_episodes(seed_maze: WorldEnvironment) -> None:
     """Measured over 20 seeds (40 episodes: see the report): with the reward held at R the greedy
     policy stays optimal after 2.8 ± 0.4 episodes (1.0 ± 0 with Q(λ)); the seed's ``R/k``

@@ -24,7 +24,8 @@ node closest to the start (path length through the graph found so far) with a di
 examined with every probing wrench is visited by replaying stored edges, and the direction is
 probed; a direction in which no motion is possible is removed from ``D(s_k)``. When every node
 is fully examined, the recorded passes are split at the nodes they pass into edges, each kept
-once per geometric path and encoded as a Cartesian DMP (lines 19–20).
+once per geometric path and encoded as a Cartesian DMP (lines 19–20). For a task that ends at
+its goal (``explore_goal=False``) the goal node is never examined (line 8).
 
 States with ``κ ≥ 1`` (seed A.3 eq. (10), §4.2): some motions become possible only after
 another state was visited (a locked door, a gated maze). With ``kappa ≥ 1`` a direction that
@@ -203,6 +204,10 @@ class DiscoveryConfig(Config):
             search direction test).
         rotation_scale: metres per radian in pose distances (0: positions only).
         kappa: number of previous nodes ``κ`` in a state (seed A.3 eq. (10)).
+        explore_goal: probe the goal node's directions too. False for a task that ends at its
+            goal (Algorithm 1 line 8: a pass stops "in target node"; the open door of seed A.3
+            Fig. 8 has no motion out): no probe then starts at the goal, and no travel goes
+            there to start one.
         n_basis: basis functions of each edge's Cartesian DMP (seed A.3 eq. (11)).
         max_probes: stop with an error after this many probes (a safety net, not a budget).
     """
@@ -213,6 +218,7 @@ class DiscoveryConfig(Config):
     heading_cone_deg: float = Field(45.0, gt=0.0, lt=90.0)
     rotation_scale: float = Field(0.0, ge=0.0)
     kappa: int = Field(0, ge=0)
+    explore_goal: bool = True
     n_basis: int = Field(30, ge=1)
     max_probes: int = Field(2000, ge=1)
 
@@ -327,6 +333,8 @@ class _Discovery:
         """Line 3–6: the node closest to the start with a direction/wrench not yet applied."""
         distance = self._distances_from_start()
         for node in sorted(self.graph.nodes, key=lambda n: (distance.get(n, math.inf), n)):
+            if self._skipped(node):
+                continue
             for d in range(len(self.directions)):
                 if (node, d) in self.impossible:
                     continue
@@ -334,6 +342,10 @@ class _Discovery:
                     if (node, d, w) not in self.examined:
                         return node, d, w
         return None
+
+    def _skipped(self, node: int) -> bool:
+        """True for the goal node unless ``explore_goal`` (see :class:`DiscoveryConfig`)."""
+        return not self.config.explore_goal and node == self.graph.goal
 
     def _examine(self, node: int, d: int, w: int) -> None:
         """Lines 7–18 for one node, direction and probing wrench."""
@@ -352,6 +364,8 @@ class _Discovery:
         if self.config.kappa == 0:
             return False
         for node, d in sorted(self.impossible):
+            if self._skipped(node):
+                continue
             for walk in self._walks_into(node, self.config.kappa):
                 if (walk, d) in self.revisited:
                     continue

@@ -198,6 +198,7 @@ class StartPush:
         self.q_null = q_null
         self.config = config
         self.signals = np.zeros(0)
+        self._local = np.zeros(3)
         self._turn = np.zeros(3)
 
     def run(self, state: RobotState) -> SkillRun[bool]:
@@ -217,7 +218,9 @@ class StartPush:
         if d.linear is not None and float((state.p - p0) @ d.linear) >= cfg.start_distance:
             return True
         if d.angular is not None:
-            mujoco.mju_subQuat(self._turn, state.quat, q0)
+            # mju_subQuat gives the turn in q0's own frame; the search direction is in O
+            mujoco.mju_subQuat(self._local, state.quat, q0)
+            mujoco.mju_rotVecQuat(self._turn, self._local, q0)
             return float(self._turn @ d.angular) >= cfg.start_angle
         return False
 
@@ -228,8 +231,8 @@ class ConstraintFollow:
     Args:
         direction: the search direction the probe started in.
         wrench: probing wrench ``[f_s; m_s]`` in the FS frames (N, N·m), seed A.3 eq. (6).
-        monitor: the middle level's loop test, called with every recorded pose (those of the
-            start push first).
+        monitor: the middle level's loop test, called with every pose recorded here (the
+            explorer has given it those of the start push).
         goal: the task's goal predicate.
         armed: whether the goal counts from the start (False if the probe starts at the goal).
         path: the probe's recorded poses, continued here.
@@ -259,9 +262,6 @@ class ConstraintFollow:
 
     def run(self, state: RobotState) -> SkillRun[ProbeEnd]:
         cfg, path = self.config, self.path
-        for p, q in zip(path.p[1:], path.q[1:], strict=True):
-            if self.monitor(p, q):
-                return ProbeEnd.LOOP
         ref = _probe_reference(state, self.direction, self.contact_wrench, self.q_null, cfg, "follow")
         ref.wrench_d = self.wrench
         anchor_p, anchor_q, anchor_t = state.p.copy(), state.quat.copy(), state.t
@@ -315,6 +315,7 @@ class TrajectoryReplay:
         p = np.vstack((start_p, trajectory.p))
         q = continuous_quats(np.vstack((start_q, trajectory.q)))
         self._p, self._q = p, q
+        self._local = np.zeros(3)
         self._turn = np.zeros(3)
         step_p = np.linalg.norm(np.diff(p, axis=0), axis=1)
         step_a = 2.0 * np.arccos(np.clip(np.abs(np.einsum("ij,ij->i", q[1:], q[:-1])), 0.0, 1.0))
@@ -388,7 +389,9 @@ class TrajectoryReplay:
         ref.quat_d *= f
         ref.quat_d += q0
         ref.quat_d /= _norm4(ref.quat_d)
-        mujoco.mju_subQuat(self._turn, q1, q0)
+        # the turn from sample i to i + 1, in O (mju_subQuat gives it in q0's own frame)
+        mujoco.mju_subQuat(self._local, q1, q0)
+        mujoco.mju_rotVecQuat(self._turn, self._local, q0)
         ref.twist_d[3:] = self._turn
         ref.twist_d *= rate / span if span > 0.0 else 0.0
 
@@ -456,6 +459,10 @@ class ConstraintExplorer:
             self.controller.guided = False
         if not (push.completed and push.skill_result):
             return None
+        # the start push's poses go to the monitor first; a loop there ends the probe before
+        # the follow starts (a skill must not return before its first reference)
+        if any(monitor(p, q) for p, q in zip(path.p[1:], path.q[1:], strict=True)):
+            return Trace(path.close(self.robot.read()), ProbeEnd.LOOP)
         follow = ConstraintFollow(d, wrench, monitor, self.goal, armed, path, self.contact_wrench, self.q_null,
                                   cfg)
         result = self._run(follow, self.controller, cfg.max_probe_time + 1.0)

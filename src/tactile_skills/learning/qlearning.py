@@ -177,11 +177,6 @@ class QLearner:
     def best_value(self, state: History, actions: Sequence[EdgeKey]) -> float:
         return max(self._values(state, actions), default=0.0)
 
-    def greedy_action(self, state: History, actions: Sequence[EdgeKey]) -> EdgeKey:
-        """``argmax_a Q(s, a)``, ties to the first action in ``actions``."""
-        values = self._values(state, actions)
-        return actions[values.index(max(values))]
-
     def _choose(self, state: History, actions: Sequence[EdgeKey]) -> tuple[EdgeKey, bool]:
         """ε-greedy action (eq. (12)) and whether it is greedy."""
         values = self._values(state, actions)
@@ -242,21 +237,34 @@ class QLearner:
             state, action = nxt, nxt_action
         return cfg.max_steps, length, duration, False
 
-    def greedy_rollout(self, env: Environment) -> list[int] | None:
-        """The nodes visited by the greedy policy from the start, or None if it misses the goal."""
+    def greedy_plan(self, env: Environment) -> tuple[list[EdgeKey], list[int]] | None:
+        """The greedy policy's edges and visited nodes from the start to the goal.
+
+        None if it misses the goal within ``max_steps`` or if any step's best action is tied: a
+        tie is an untrained choice, which a first-listed tie-break would pass off as learned
+        whenever the edges happen to be listed in the right order.
+        """
         node = env.reset()
         state: History = (node,)
+        plan: list[EdgeKey] = []
         nodes = [node]
         for _ in range(self.config.max_steps):
             if env.is_goal(node):
-                return nodes
+                return plan, nodes
             actions = env.actions(node)
-            if not actions:
+            values = self._values(state, actions)
+            if not values or values.count(max(values)) > 1:
                 return None
-            node = env.step(self.greedy_action(state, actions)).node
+            plan.append(actions[values.index(max(values))])
+            node = env.step(plan[-1]).node
             state = self._next(state, node)
             nodes.append(node)
-        return nodes if env.is_goal(node) else None
+        return (plan, nodes) if env.is_goal(node) else None
+
+    def greedy_rollout(self, env: Environment) -> list[int] | None:
+        """The nodes visited by the greedy policy (:meth:`greedy_plan`), or None."""
+        greedy = self.greedy_plan(env)
+        return None if greedy is None else greedy[1]
 
     def learn(self, env: Environment, episodes: int, evaluate: bool = True) -> list[EpisodeRecord]:
         """Run ``episodes`` learning episodes; with ``evaluate`` a greedy rollout after each."""

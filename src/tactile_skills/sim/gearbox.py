@@ -20,11 +20,11 @@ way *into* reverse needs the press: the robot must push in a third direction, �
 §4.3: "search with an additional force in the negative binormal direction … ended in the
 reverse gear").
 
-Spring detents (:class:`~tactile_skills.sim.door.Detent`) on ``<n>_x`` hold the lever in
+Spring detents (:class:`~tactile_skills.sim.grasp.Detent`) on ``<n>_x`` hold the lever in
 neutral and in the gears (``detent_force`` peak, ``detent_width`` capture), as synchroniser
 detents do; ``<n>_x`` and ``<n>_y`` have a little friction. The knob's top (site ``<n>_knob``)
 is where the robot holds the lever: a ``connect`` grasp (``<n>_grasp``,
-:func:`~tactile_skills.sim.door.add_grasp`), so the robot stays compliant in orientation.
+:func:`~tactile_skills.sim.grasp.add_grasp`), so the robot stays compliant in orientation.
 
 Ground truth (:class:`GearboxMechanism`): the lever's position and the engaged gear.
 """
@@ -38,8 +38,8 @@ import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
 from tactile_skills.geometry.rotations import FloatArray, matrix_from_quat
-from tactile_skills.sim.door import Detent, Grasp, add_grasp, set_dry_friction
 from tactile_skills.sim.fixtures import Fixture, add_box_geom, register_fixture
+from tactile_skills.sim.grasp import Detent, Grasp, add_grasp, set_dry_friction
 
 if TYPE_CHECKING:
     from tactile_skills.sim.devices.base import SimHandle

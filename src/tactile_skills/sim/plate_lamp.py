@@ -7,7 +7,7 @@ Fixture frame (``pos``/``euler_deg``): origin at the centre of the base's unders
   and a tray beside it (``tray_offset`` along x) where the cover is put down;
 * ``<n>_cover`` (free, a top-level body): a shell (top plate and four walls) standing on the base over the bulb.
   Its frame is the centre of its top face, site ``<n>_cover_grip``: where the robot holds it
-  (a ``weld`` grasp ``<n>_cover_grasp``, :func:`~tactile_skills.sim.door.add_grasp`);
+  (a ``weld`` grasp ``<n>_cover_grasp``, :func:`~tactile_skills.sim.grasp.add_grasp`);
 * ``<n>_bulb`` on a slide ``<n>_bulb_z`` (0 seated, + out) and a hinge ``<n>_bulb_turn``
   (about +z, 0 locked) on the socket axis, with two pins; its top, site ``<n>_bulb_grip``, is
   where the robot holds it (``weld`` grasp ``<n>_bulb_grasp``);
@@ -57,8 +57,8 @@ from tactile_skills.geometry.rotations import (
 )
 from tactile_skills.sim.devices.base import harden_contacts
 from tactile_skills.sim.devices.latch import PERSISTENCE, add_latch, equality_rows
-from tactile_skills.sim.door import Grasp, add_grasp, set_dry_friction
 from tactile_skills.sim.fixtures import Fixture, Size3, add_box_geom, register_fixture
+from tactile_skills.sim.grasp import Grasp, add_grasp, set_dry_friction
 
 if TYPE_CHECKING:
     from tactile_skills.sim.devices.base import SimHandle
@@ -81,6 +81,12 @@ _GLASS = 0.022
 #: Reflected inertia of the bulb's and the plunger's slides (kg): MuJoCo's soft constraints
 #: act through the effective mass, and a 5 g bulb would sink millimetres into its stops.
 _ARMATURE_SLIDE = 0.05
+#: Reflected inertia of the cover's free joint (kg, kg·m²) and of the bulb's turn (kg·m²), for the
+#: same reason: the grasps' welds and the side pins act through the parts' rotational inertia
+#: (~1e-5 kg·m² for the 20 g shell, less for the bulb), so without it they would yield ~0.5 rad
+#: under a fraction of a newton-metre.
+_ARMATURE_COVER = 0.005
+_ARMATURE_TURN = 0.005
 #: Joint-limit solver parameters of the socket's stops: stiff (time constant s, damping ratio).
 _LIMIT_SOLREF = (0.002, 1.0)
 
@@ -130,6 +136,15 @@ class PlateLamp(Fixture):
         return self.base_size[2] - 0.008
 
     @property
+    def notch_play(self) -> float:
+        """The bulb's free turn in its notch (rad): the pin (radius ``ρ``, centre at ``r``) has
+        ``c/2`` of the slot clearance to the tooth's face, a plane at ``r sin(−θ_m) + ρ + c/2``
+        along the tangent of the slot's mid angle ``θ_m = turn_deg / 2`` (:meth:`_slot_walls`),
+        so it touches the tooth at ``θ = θ_m + asin(sin(−θ_m) + c / (2 r))``."""
+        mid = math.radians(self.turn_deg) / 2
+        return mid + math.asin(math.sin(-mid) + _SLOT_CLEARANCE / (2 * _PIN_RADIUS))
+
+    @property
     def cover_grip(self) -> tuple[float, float, float]:
         """The cover's grip (top centre) in the fixture frame (m)."""
         return (0.0, 0.0, self.base_size[2] + self.cover_size[2])
@@ -173,7 +188,8 @@ class PlateLamp(Fixture):
         cl, cw, ch = self.cover_size
         world = np.asarray(self.pos) + matrix_from_quat(self.quat) @ np.asarray(self.cover_grip)
         cover = spec.worldbody.add_body(name=f"{n}_cover", pos=world.tolist(), quat=self.quat)
-        cover.add_freejoint(name=f"{n}_cover_free")
+        free = cover.add_freejoint(name=f"{n}_cover_free")
+        free.armature = _ARMATURE_COVER
         m = self.cover_mass
         add_box_geom(cover, f"{n}_cover_top", (cl, cw, _SHELL), (0, 0, -_SHELL / 2), _COVER_RGBA, 0.6, m / 3)
         for sign in (1.0, -1.0):
@@ -203,7 +219,7 @@ class PlateLamp(Fixture):
         turn.range = [-math.radians(5.0), math.radians(self.turn_deg + 5.0)]
         turn.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         turn.damping = [0.005, 0.0, 0.0]
-        turn.armature = _ARMATURE_SLIDE * _PIN_RADIUS**2
+        turn.armature = _ARMATURE_TURN
         turn.solref_limit = list(_LIMIT_SOLREF)
         glass_top = self.base_size[2] + _GLASS - zs
         base_len = 0.004
