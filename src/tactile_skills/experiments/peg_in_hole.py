@@ -19,6 +19,7 @@ import numpy as np
 from tactile_skills import loop
 from tactile_skills.control.reference import SEED_STIFFNESS
 from tactile_skills.control.ufic import SEED_CONTROLLERS, seed_controller
+from tactile_skills.errors import ConfigError
 from tactile_skills.experiments.base import ExperimentContext, ExperimentOutput, experiment
 from tactile_skills.experiments.parallel import parallel_map
 from tactile_skills.geometry.rotations import quat_from_euler, quat_multiply
@@ -30,7 +31,7 @@ from tactile_skills.robot.safety import SafetyLayer, SafetyLimits
 from tactile_skills.sim.human import HandPath, SimulatedHand, waypoint_path
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.sim.truth import ContactForceProbe
-from tactile_skills.skills.insertion import PegInsertion
+from tactile_skills.skills.insertion import STRATEGIES, PegInsertion, TouchSearchConfig
 from tactile_skills.skills.press import DOWN
 
 HOLE_A = (0.45, 0.0, 0.13)
@@ -46,6 +47,8 @@ STIFFNESS = {
 SEED_SAFETY = SafetyLimits(tcp_speed_limit=0.15, external_force_limit=25.0)
 #: Hand guiding (Exp. 3): ISO/TS 15066 hand-guiding speed, no force reflex while a person pushes.
 HRI_SAFETY = SafetyLimits(tcp_speed_limit=0.25)
+#: Longest a touch search may take (s): the 25 mm disc of the default search takes ~160 s to cover.
+SEARCH_BUDGET = 240.0
 SEED_RESULTS = {
     "impedance": "inserts after ~13 s, then a Cartesian reflex at the bottom",
     "force": "fails within 0.2 s: speed reflex (~150 mm/s)",
@@ -69,6 +72,8 @@ class Trial:
         human: a person grabs the tool and moves it to the second hole (Experiment 3).
         log: write the tick log there (MCAP), or None.
         keep_trace: return the traces for figures.
+        strategy: the insertion strategy, ``seed`` or ``search``.
+        search: parameters of the ``search`` strategy.
     """
 
     controller: str
@@ -81,6 +86,8 @@ class Trial:
     human: bool = False
     log: str | None = None
     keep_trace: bool = False
+    strategy: str = "seed"
+    search: TouchSearchConfig = field(default_factory=TouchSearchConfig)
 
 
 @dataclass
@@ -94,14 +101,17 @@ class TrialResult:
     skill_verdict: bool
     stop_reason: str | None
     hole_reached: int | None
+    touches: int = 0
     trace: dict[str, np.ndarray] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         return {"success": self.success, "time_s": self.time_s, "peak_force_n": round(self.peak_force_n, 3),
-                "failure": self.failure, "skill_verdict": self.skill_verdict, "stop_reason": self.stop_reason}
+                "failure": self.failure, "skill_verdict": self.skill_verdict, "stop_reason": self.stop_reason,
+                "touches": self.touches}
 
 
 def peg_scene(holes: tuple[tuple[float, float, float], ...]) -> Scene:
+    """The Panda with the peg over a table carrying one hole block (80 × 80 mm) per hole mouth."""
     fixtures: list[dict[str, Any]] = [{"type": "table", "name": "table", "pos": [0.5, 0.0, 0.06],
                                        "size": [0.5, 0.6, 0.04]}]
     fixtures += [{"type": "hole_block", "name": f"hole{i}", "pos": list(p), "clearance": 0.0001}
@@ -127,21 +137,23 @@ def run_trial(trial: Trial) -> TrialResult:
     target = np.array(trial.holes[0])
     quat = quat_multiply(quat_from_euler("xyz", [trial.tilt_deg[0], trial.tilt_deg[1], 0.0], degrees=True), DOWN)
     skill = PegInsertion(target + np.array(trial.estimate_error), duration=trial.duration,
-                         stiffness=STIFFNESS[trial.controller], wiggle_axis=trial.wiggle_axis, quat=quat)
+                         stiffness=STIFFNESS[trial.controller], wiggle_axis=trial.wiggle_axis, quat=quat,
+                         strategy=trial.strategy, search=trial.search)
     controller = seed_controller(trial.controller, dt=robot.dt)
     recorder = Recorder(controller.signal_names, skill.signal_names)
     recorder.add_probe("peg_contact", ("fx", "fy", "fz"), ContactForceProbe(robot.model, robot.data, ["tool"]))
     if trial.human:
         hand = SimulatedHand(robot.model, "tool", _human_path(np.array(trial.holes[1])), t_grab=0.0, t_release=0.0)
         robot.add_mechanism(hand)
-    result = loop.run(robot, _Timed(skill, trial, robot), controller, max_duration=trial.duration + 20.0,
+    budget = trial.duration + (trial.search.insert_duration if trial.strategy == "search" else 0.0) + 20.0
+    result = loop.run(robot, _Timed(skill, trial, robot), controller, max_duration=budget,
                       safety=SafetyLayer(trial.safety), recorder=recorder)
     rec = result.recording
     assert rec is not None
     if trial.log:
         rec.write_mcap(trial.log)
     tip = robot.data.site_xpos[scene.tcp_site]
-    speed = float(np.linalg.norm(robot.read().twist[:3]))
+    speed = _rest_speed(rec)
     hole_reached = None
     for i in range(len(trial.holes)):
         bottom = robot.data.site_xpos[scene.model.site(f"hole{i}_bottom").id]
@@ -176,15 +188,25 @@ def run_trial(trial: Trial) -> TrialResult:
         }
     return TrialResult(success=bool(success), time_s=None if math.isnan(t_bottom) else round(float(t_bottom), 3),
                        peak_force_n=peak, failure=failure, skill_verdict=verdict, stop_reason=result.stop_reason,
-                       hole_reached=hole_reached, trace=trace)
+                       hole_reached=hole_reached, touches=int(rec.signal("skill.touches")[-1]), trace=trace)
+
+
+def _rest_speed(rec: Any, window: float = 0.5) -> float:
+    """Mean TCP speed over the last ``window`` s of the run (m/s): the peg at the bottom keeps
+    trembling under the wiggle and the contact, so one tick's speed is no measure of rest."""
+    recent = rec.t >= rec.t[-1] - window
+    return float(np.mean(np.linalg.norm(rec.signal("state.twist")[recent][:, :3], axis=1)))
 
 
 def _bottom_time(rec: Any, skill: PegInsertion) -> float:
-    """First time (s into the insertion) the skill's measured travel reached the bottom at rest, or NaN."""
+    """First time (s into the insertion) the skill's measured travel reached the bottom at rest, or NaN
+    (also when the travel ever went deeper than the hole: see ``InsertionResult.rested_at_depth``)."""
     insert = rec.phases != "approach"
     if not insert.any():
         return math.nan
     travel = rec.signal("skill.travel")[insert]
+    if travel.max() > skill.depth + skill.start_height + skill.depth_tolerance:
+        return math.nan
     vz = rec.signal("state.twist[2]")[insert]
     at_rest = (travel >= skill.depth + skill.start_height - skill.depth_tolerance) & (np.abs(vz) < skill.rest_speed)
     hits = np.flatnonzero(at_rest)
@@ -244,22 +266,50 @@ def _trace_figure(results: dict[str, TrialResult], path: Path, title: str) -> Pa
     return save(fig, path)
 
 
+def _strategy(ctx: ExperimentContext, default: str) -> str:
+    """The ``--set strategy=`` option: ``seed`` or ``search`` (see :mod:`tactile_skills.skills.insertion`)."""
+    value = ctx.option("strategy", default)
+    if value not in STRATEGIES:
+        raise ConfigError(f"--set strategy={value}: use one of {', '.join(STRATEGIES)}")
+    return value
+
+
+def _millimetres(ctx: ExperimentContext, key: str, default: str) -> list[float]:
+    """A comma-separated list of non-negative displacements in mm from ``--set key=…``."""
+    raw = ctx.option(key, default)
+    try:
+        values = [float(v) for v in raw.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"--set {key}={raw}: give millimetres separated by commas, e.g. 0,3,9,15") from None
+    if any(not math.isfinite(v) or v < 0 for v in values):
+        raise ConfigError(f"--set {key}={raw}: displacements must be finite and ≥ 0 mm")
+    return values
+
+
+def _verdict(r: TrialResult) -> str:
+    ours = ("success" if r.success else "failure") + (f" at {r.time_s} s" if r.time_s is not None else "")
+    return ours + f"; peak {r.peak_force_n:.1f} N" + (f"; {r.failure}" if r.failure else "")
+
+
 @experiment("peg-in-hole", "Peg-in-hole with four controllers (seed A.2 Experiment 1)",
             "seed A.2 III-A, Fig. 5, Table I")
 def peg_in_hole(ctx: ExperimentContext) -> ExperimentOutput:
     """The four controllers of seed A.2 start 2 mm above the hole with the wiggle feed-forward
     f_ff = [0, −3 cos(2π·3 t), 0, 0, 0, 0] N and a reference descending at 2 mm/s for 25 s, with
     the seed's Table I parameters (K_x,imp = K_x,afc, K_x,fc; f_d = 10 N; K_p = 2, K_i = 1) and a
-    150 mm/s speed reflex. Success: the peg tip at the bottom of the hole and at rest (truth)."""
-    trials = {name: Trial(name, log=str(ctx.path(f"logs/{name}.mcap")), keep_trace=True) for name in SEED_CONTROLLERS}
+    150 mm/s speed reflex. Success: the peg tip at the bottom of the hole and at rest (truth).
+    --set strategy=search runs the adaptive controller with the touch search (it first touches the
+    surface, then inserts with its own f_d and rotational stiffness); the other three always run
+    the seed's insertion, which is what they are compared on."""
+    strategy = _strategy(ctx, "seed")
+    trials = {name: Trial(name, log=str(ctx.path(f"logs/{name}.mcap")), keep_trace=True,
+                          strategy=strategy if name == "adaptive_ufic" else "seed",
+                          duration=SEARCH_BUDGET if strategy == "search" and name == "adaptive_ufic" else 25.0)
+              for name in SEED_CONTROLLERS}
     ctx.progress("four controllers", 0.1)
     results = dict(zip(trials, parallel_map(run_trial, list(trials.values())), strict=True))
     figures = [_trace_figure(results, ctx.path("peg_in_hole.png"), "seed A.2 Fig. 5: position, force, task phase")]
-    comparisons = []
-    for name, r in results.items():
-        ours = ("success" if r.success else "failure") + (f" at {r.time_s} s" if r.time_s is not None else "")
-        ours += f"; peak {r.peak_force_n:.1f} N" + (f"; {r.failure}" if r.failure else "")
-        comparisons.append(Comparison(name, ours, SEED_RESULTS[name]))
+    comparisons = [Comparison(name, _verdict(r), SEED_RESULTS[name]) for name, r in results.items()]
     notes = [
         "Table I's S_t, δ_c and S_min are used as N·mm (see control/shaping.py): with the printed N·m "
         "the adaptive controller's stiffness yields only after 22 N at the hole bottom.",
@@ -267,67 +317,116 @@ def peg_in_hole(ctx: ExperimentContext) -> ExperimentOutput:
         "in simulation the peg reaches the surface or chamfer at ~0.1 m/s within 40 ms and the impact "
         "exceeds the 25 N force reflex before the 150 mm/s speed reflex can trip.",
     ]
-    return ExperimentOutput(metrics={"controllers": {k: v.summary() for k, v in results.items()}},
+    return ExperimentOutput(metrics={"strategy": strategy,
+                                     "controllers": {k: v.summary() for k, v in results.items()}},
                             comparisons=comparisons, figures=figures, notes=notes)
 
 
-def _displacement_trial(d_mm: float, angle_deg: float, duration: float,
+def _displacement_trial(d_mm: float, angle_deg: float, strategy: str, duration: float,
                         extra_error: tuple[float, float, float] = (0.0, 0.0, 0.0),
                         tilt: tuple[float, float] = (0.0, 0.0),
                         log: str | None = None, trace: bool = False) -> Trial:
+    """The adaptive controller started ``d_mm`` from the hole, the hole lying toward ``angle_deg + 180°``.
+
+    ``seed``: the wiggle's first push points toward the hole (seed A.2 Experiment 2). ``search``
+    gets no direction: its wiggle keeps the seed's y axis.
+    """
     a = math.radians(angle_deg)
     axis = (math.cos(a), math.sin(a), 0.0)
     err = (d_mm / 1000 * axis[0] + extra_error[0], d_mm / 1000 * axis[1] + extra_error[1], extra_error[2])
-    return Trial("adaptive_ufic", estimate_error=err, tilt_deg=tilt, wiggle_axis=axis, duration=duration, log=log,
-                 keep_trace=trace)
+    wiggle = axis if strategy == "seed" else (0.0, 1.0, 0.0)
+    return Trial("adaptive_ufic", estimate_error=err, tilt_deg=tilt, wiggle_axis=wiggle,
+                 duration=SEARCH_BUDGET if strategy == "search" else duration, log=log, keep_trace=trace,
+                 strategy=strategy)
+
+
+def _max_successful(*groups: dict[str, TrialResult]) -> float:
+    return max([0.0, *(float(k) for g in groups for k, r in g.items() if r.success)])
 
 
 @experiment("soft-displacement", "Soft displacement of adaptive UFIC (seed A.2 Experiment 2)", "seed A.2 III-A, Fig. 6")
 def soft_displacement(ctx: ExperimentContext) -> ExperimentOutput:
     """The adaptive unified force-impedance controller starts displaced from the hole axis by
-    0, 3, 9 and 15 mm (--set displacements=0,3,9,15, --set direction=<degrees in the xy plane,
-    90 = +y as in the seed>), with the wiggle pointing its first push toward the hole; then a
-    sweep of growing displacements finds the largest that still succeeds, and randomised starts
-    (random direction up to 15 mm plus a ±0.3 mm / ±0.5° hole-pose error) measure the success rate."""
-    displacements = [float(v) for v in ctx.option("displacements", "0,3,9,15").split(",")]
-    direction = float(ctx.option("direction", "90"))
+    0, 3, 9 and 15 mm (--set displacements=0,3,9,15 in mm, --set direction=<degrees in the xy plane,
+    90 = +y as in the seed>); then a sweep of growing displacements (--set sweep=…) finds the
+    largest that still succeeds, and randomised starts (random direction up to 15 mm plus a
+    ±0.3 mm / ±0.5° hole-pose error) measure the success rate. --set strategy=search (default)
+    runs the touch search, which is told no direction, and also runs the seed's strategy (the
+    wiggle pointing toward the hole) on the named displacements side by side; --set strategy=seed
+    runs the seed's strategy throughout."""
+    strategy = _strategy(ctx, "search")
+    displacements = _millimetres(ctx, "displacements", "0,9" if ctx.quick else "0,3,9,15")
+    sweep_values = _millimetres(ctx, "sweep", "" if ctx.quick else "1,2,3,5,7,12,18,21,25")
+    raw_direction = ctx.option("direction", "90")
+    try:
+        direction = float(raw_direction)
+    except ValueError:
+        raise ConfigError(f"--set direction={raw_direction}: give degrees in the xy plane, e.g. 90") from None
     duration = 30.0 if ctx.quick else 40.0
-    named = {f"{d:g}": _displacement_trial(d, direction, duration, log=str(ctx.path(f"logs/displacement_{d:g}mm.mcap")),
-                                           trace=True) for d in displacements}
-    ctx.progress("displacements", 0.1)
-    results = dict(zip(named, parallel_map(run_trial, list(named.values())), strict=True))
-    sweep_values = [1, 2, 3, 5] if ctx.quick else [1, 2, 3, 4, 5, 7, 9, 12, 15, 18, 21, 25]
-    ctx.progress("sweep", 0.4)
-    sweep_runs = parallel_map(run_trial, [_displacement_trial(d, direction, duration) for d in sweep_values])
-    sweep = dict(zip(sweep_values, sweep_runs, strict=True))
-    succeeded = [float(d) for d, r in sweep.items() if r.success] + [float(k) for k, r in results.items() if r.success]
-    max_ok = max([0.0, *succeeded])
+    runs = [strategy] + (["seed"] if strategy == "search" else [])
+    named_trials = {(s, f"{d:g}"): _displacement_trial(d, direction, s, duration, trace=True,
+                                                       log=str(ctx.path(f"logs/{s}_{d:g}mm.mcap")))
+                    for s in runs for d in displacements}
     rng = np.random.default_rng(ctx.seed)
-    n_random = 4 if ctx.quick else 50
-    random_trials = [
-        _displacement_trial(float(rng.uniform(0, 15)), float(rng.uniform(0, 360)), duration,
-                            extra_error=(float(rng.uniform(-3e-4, 3e-4)), float(rng.uniform(-3e-4, 3e-4)), 0.0),
-                            tilt=(float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-0.5, 0.5))))
-        for _ in range(n_random)
-    ]
-    ctx.progress("randomised starts", 0.6)
-    randoms = parallel_map(run_trial, random_trials)
-    figures = [_trace_figure(results, ctx.path("soft_displacement.png"), "seed A.2 Fig. 6: soft displacement")]
+    n_random = 2 if ctx.quick else 50
+    # Per start: displacement (mm), direction (deg), hole-estimate error x, y (m), tool tilt x, y (deg).
+    draws = [(rng.uniform(0, 15), rng.uniform(0, 360), rng.uniform(-3e-4, 3e-4), rng.uniform(-3e-4, 3e-4),
+              rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)) for _ in range(n_random)]
+    starts = [(float(d), float(angle)) for d, angle, *_ in draws]
+    random_trials = [_displacement_trial(float(d), float(angle), strategy, duration,
+                                         extra_error=(float(ex), float(ey), 0.0), tilt=(float(tx), float(ty)))
+                     for d, angle, ex, ey, tx, ty in draws]
+    sweep_trials = [_displacement_trial(d, direction, strategy, duration) for d in sweep_values]
+    ctx.progress(f"{len(named_trials)} named, {len(sweep_trials)} sweep and {n_random} randomised starts", 0.05)
+    every = parallel_map(run_trial, [*named_trials.values(), *sweep_trials, *random_trials])
+    named_runs = dict(zip(named_trials, every[:len(named_trials)], strict=True))
+    sweep = dict(zip((f"{d:g}" for d in sweep_values), every[len(named_trials):len(named_trials) + len(sweep_trials)],
+                     strict=True))
+    randoms = every[len(named_trials) + len(sweep_trials):]
+    results = {k: r for (s, k), r in named_runs.items() if s == strategy}
+    max_ok = _max_successful(results, sweep)
+    figures = [_trace_figure(results, ctx.path("soft_displacement.png"),
+                             f"seed A.2 Fig. 6: soft displacement ({strategy} strategy)")]
     rate = float(np.mean([r.success for r in randoms])) if randoms else 0.0
-    metrics = {
+    times = [r.time_s for r in randoms if r.success and r.time_s is not None]
+    metrics: dict[str, Any] = {
+        "strategy": strategy,
         "displacements": {k: v.summary() for k, v in results.items()},
         "max_successful_displacement_mm": max_ok,
-        "sweep": {f"{d:g}": v.summary() for d, v in sweep.items()},
+        "sweep": {k: v.summary() for k, v in sweep.items()},
         "random_starts": {"n": n_random, "success_rate": rate,
                           "peak_force_n_max": float(max(r.peak_force_n for r in randoms)) if randoms else None,
-                          "false_successes": int(sum(r.skill_verdict and not r.success for r in randoms))},
+                          "time_s_mean": float(np.mean(times)) if times else None,
+                          "time_s_max": float(max(times)) if times else None,
+                          "false_successes": int(sum(r.skill_verdict and not r.success for r in randoms)),
+                          "failures": [r.failure for r in randoms if not r.success],
+                          "runs": [{"displacement_mm": round(d, 2), "direction_deg": round(angle, 1),
+                                    "success": r.success, "time_s": r.time_s, "peak_force_n": round(r.peak_force_n, 3),
+                                    "failure": r.failure} for (d, angle), r in zip(starts, randoms, strict=True)]},
     }
-    comparisons = [Comparison(f"{k} mm", "success" if v.success else f"failure ({v.failure})", "success")
-                   for k, v in results.items()]
-    comparisons.append(Comparison("largest successful displacement", f"{max_ok:g} mm", "≥ 15 mm (tested 0, 3, 9, 15)"))
+    comparisons = [Comparison(f"{k} mm ({strategy})", _verdict(v), "success") for k, v in results.items()]
+    if strategy == "search":
+        seed_runs = {k: r for (s, k), r in named_runs.items() if s == "seed"}
+        metrics["seed_strategy"] = {"displacements": {k: v.summary() for k, v in seed_runs.items()},
+                                    "max_successful_displacement_mm": _max_successful(seed_runs)}
+        comparisons += [Comparison(f"{k} mm (seed strategy)", _verdict(v), "success") for k, v in seed_runs.items()]
+        figures.append(_trace_figure(seed_runs, ctx.path("soft_displacement_seed.png"),
+                                     "seed A.2 Fig. 6: soft displacement (seed strategy)"))
+    comparisons.append(Comparison("largest successful displacement", f"{max_ok:g} mm",
+                                  "15 mm (the largest the seed tested: 0, 3, 9, 15 mm along y)"))
     comparisons.append(Comparison(f"success over {n_random} random starts ≤ 15 mm", f"{100 * rate:.0f} %", "—",
                                   "random direction and hole-pose error; target ≥ 95 %"))
-    return ExperimentOutput(metrics=metrics, comparisons=comparisons, figures=figures)
+    notes = [
+        "Seed strategy: a flat peg pressed on the block drops into the 0.5 mm chamfer only when its axis "
+        "passes within ≈ 0.45 mm of the hole's; the symmetric wiggle carries it no net distance, and once "
+        "ρ_imp falls (K = ρ_imp K_max, D ∝ √K) the nearly free arm drifts.",
+        "Search strategy (skills/insertion.py): touches, never slides — dragged over the surface with "
+        "μ = 0.6 the peg chatters (estimated force peaks 6–18 N at 5–10 mm/s) and catches the hole only "
+        "within ±0.3 mm of its path. Coarse touches with the peg tilted 20° (capture ellipse ≈ 3.6 × 2.6 mm), "
+        "fine touches upright, then the seed's insertion with f_d = 5 N and 5 N·m/rad rotational stiffness "
+        "(Table I's 10 N and 150 N·m/rad wedge a peg tilted 0.5° in the 0.1 mm fit).",
+    ]
+    return ExperimentOutput(metrics=metrics, comparisons=comparisons, figures=figures, notes=notes)
 
 
 @experiment("hri-recontact", "A person moves the robot to a second hole (seed A.2 Experiment 3)",
@@ -336,15 +435,18 @@ def hri_recontact(ctx: ExperimentContext) -> ExperimentOutput:
     """While the adaptive controller inserts into the first hole, a simulated person grabs the tool
     (a 400 N/m spring-damper hand acting through the physics), pulls the peg out, carries it 70 mm
     to a second hole and lets go 1 mm above its mouth. The stiffness drops while the person pushes;
-    afterwards the controller re-anchors and the peg is inserted into the second hole."""
-    trial = Trial("adaptive_ufic", holes=(HOLE_A, HOLE_B), human=True, duration=30.0, safety=HRI_SAFETY,
-                  log=str(ctx.path("logs/hri.mcap")), keep_trace=True)
+    afterwards the controller re-anchors and the peg is inserted into the second hole.
+    --set strategy=search starts the insertion with the touch search (seed: the seed's insertion)."""
+    strategy = _strategy(ctx, "seed")
+    trial = Trial("adaptive_ufic", holes=(HOLE_A, HOLE_B), human=True, safety=HRI_SAFETY,
+                  duration=SEARCH_BUDGET if strategy == "search" else 36.0, strategy=strategy,
+                  search=TouchSearchConfig(insert_duration=30.0), log=str(ctx.path("logs/hri.mcap")), keep_trace=True)
     ctx.progress("hand guiding", 0.2)
     result = run_trial(trial)
     figures = [_trace_figure({"adaptive_ufic": result}, ctx.path("hri_recontact.png"),
                              "seed A.2 Fig. 7: HRI re-contact")]
     tr = result.trace
-    metrics = {**result.summary(), "hole_reached": result.hole_reached,
+    metrics = {**result.summary(), "strategy": strategy, "hole_reached": result.hole_reached,
                "min_rho_imp": float(tr["rho_imp"].min()) if tr else None}
     inserted = "yes" if result.success else f"no ({result.failure})"
     comparisons = [Comparison("peg inserted into the second hole", inserted, "yes"),

@@ -4,8 +4,8 @@ The fixture frame sits at the hole's mouth: origin on the block's top surface at
 axis, z up. The hole is a cylinder of diameter ``peg_diameter + clearance`` and depth
 ``depth``, approximated by a ring of ``segments`` box staves (a regular polygon whose inscribed
 circle is the hole), with a 45° ``chamfer`` at the mouth as manufactured holes have (another
-ring of staves, tilted); the block around it is built from four boxes, and a floor closes
-the hole.
+ring of staves, tilted); four boxes around a square inscribed in the staves' outer circle
+complete the top (closed everywhere outside the chamfer), and a floor closes the hole.
 Sites: ``<name>_mouth`` (hole axis at the surface) and ``<name>_bottom`` (hole axis at the floor)
 for grading.
 """
@@ -89,16 +89,19 @@ class HoleBlock(Fixture):
                 qt = (math.cos(math.pi / 8), 0.0, math.sin(math.pi / 8), 0.0)
                 geom.quat = list(quat_multiply(np.array(qz), np.array(qt)))
         lx, ly = self.size
-        side_w = ly / 2 - outer
-        end_l = lx / 2 - outer
+        # The four boxes leave a square of half-side ``cut`` open; its corners lie on the circle the
+        # staves' outer faces circumscribe, so the top is closed everywhere outside the chamfer.
+        cut = outer / math.sqrt(2.0)
+        side_w = ly / 2 - cut
+        end_l = lx / 2 - cut
         z_mid = -h / 2
-        add_box_geom(body, f"{self.name}_north", (lx, side_w, h), (0, outer + side_w / 2, z_mid), _BLOCK_RGBA,
+        add_box_geom(body, f"{self.name}_north", (lx, side_w, h), (0, cut + side_w / 2, z_mid), _BLOCK_RGBA,
                      self.friction)
-        add_box_geom(body, f"{self.name}_south", (lx, side_w, h), (0, -outer - side_w / 2, z_mid), _BLOCK_RGBA,
+        add_box_geom(body, f"{self.name}_south", (lx, side_w, h), (0, -cut - side_w / 2, z_mid), _BLOCK_RGBA,
                      self.friction)
-        add_box_geom(body, f"{self.name}_east", (end_l, 2 * outer, h), (outer + end_l / 2, 0, z_mid), _BLOCK_RGBA,
+        add_box_geom(body, f"{self.name}_east", (end_l, 2 * cut, h), (cut + end_l / 2, 0, z_mid), _BLOCK_RGBA,
                      self.friction)
-        add_box_geom(body, f"{self.name}_west", (end_l, 2 * outer, h), (-outer - end_l / 2, 0, z_mid), _BLOCK_RGBA,
+        add_box_geom(body, f"{self.name}_west", (end_l, 2 * cut, h), (-cut - end_l / 2, 0, z_mid), _BLOCK_RGBA,
                      self.friction)
         add_box_geom(body, f"{self.name}_floor", (lx, ly, self.floor), (0, 0, -h - self.floor / 2), _BLOCK_RGBA,
                      self.friction)
