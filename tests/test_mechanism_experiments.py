@@ -27,6 +27,12 @@ def test_door_quick(tmp_path: Path) -> None:
     data = results("door", tmp_path)
     assert data["nodes_found"] == data["nodes_true"] == 4
     assert data["shortest_path_opens"] == {"unlocked": True, "locked": False}
+    # one general policy per seed, learned within the quick run's episodes (DOOR_Q) ...
+    conv = data["episodes_to_converge"]
+    assert conv["converged_seeds"] >= 18
+    # ... whose greedy plans open both doors when executed on the robot, graded by the hinge
+    truth = data["learned_policy_opens_door_truth"]["per_seed"]
+    assert all(truth[i] for i, e in enumerate(conv["per_seed"]) if e is not None)
 
 
 @pytest.mark.slow

@@ -11,12 +11,12 @@ grasp, and runs the three levels of seed A.3: the CSF controller
 ε = 0.8, r = 20/k). Grading reads the mechanisms' ground truth; the learner sees only measured
 poses.
 
-* ``door`` — the door starts locked for the discovery; Q-learning on κ = 2 histories learns one
-  policy for locked and unlocked doors (the lock state of each episode alternates and is not
-  observed). Edges are executed physically by
-  :class:`~tactile_skills.learning.physical.PhysicalEnvironment` (outcomes memoised per
-  (edge, cam state)). The graph's shortest path and the learned policy are executed on a locked
-  and on an unlocked door.
+* ``door`` — the door starts locked for the discovery; Q(λ) on κ = 3 histories with α = 0.1
+  (deviations from the seed's κ = 1 and α = 0.9, see :data:`DOOR_Q`) learns one policy for
+  locked and unlocked doors (the lock state of each episode alternates and is not observed).
+  Edges are executed physically by :class:`~tactile_skills.learning.physical.PhysicalEnvironment`
+  (outcomes memoised per (edge, cam state)). The graph's shortest path and every seed's final
+  learned policy are executed on a locked and on an unlocked door and graded by the hinge.
 * ``gearbox`` — discovery from third gear with in-plane wall-following wrenches and a press
   down (reverse); then Q-learning of every shift between two gears on the graph (transitions do
   not depend on the history, seed A.3 §4.1), the seed's two missing shifts 2→3 and 3→4 in
@@ -245,12 +245,30 @@ DOOR_GOAL_MARGIN_DEG = 1.5
 DOOR_NODES_TRUE = 4
 DOOR_DISCOVERY = DiscoveryConfig(path_tolerance=0.005, node_tolerance=0.02, min_divergence=0.02, kappa=1,
                                  explore_goal=False)
-#: Q-learning of the door. Not the seed's κ = 1 and α = 0.9: our graph splits the handle's stroke
-#: at A (the start node lies between B and D), so "back at A after a failed pull" needs two
-#: previous nodes (κ = 2) to differ from "back at A after lifting from B"; and the hidden lock
-#: makes the pull at B succeed in one episode and fail in the next, which α = 0.9 cannot
-#: average (the greedy policy flips after every episode). λ is not given in the seed.
-DOOR_Q = QLearningConfig(kappa=2, alpha=0.3, trace_decay=0.5)
+#: Q-learning of the door: the seed's γ, ε and reward 20/k, but not its κ = 1 and α = 0.9.
+#:
+#: * κ = 3. The seed picks κ so that the states are Markov (§3.3.1). Our graph splits the
+#:   handle's stroke at the start node A (between B, handle down, and D, hook thrown), and the
+#:   hook is a push-push cam, so whether the door is locked is the hidden start state and the
+#:   parity of the lifts since. A failed pull shows up as the state (B, B); κ = 1 forgets it at
+#:   the next step: (A, B) "lifted after a failed pull" (throw the hook next) is the same state
+#:   as a random lift from B on a door of unknown state (pull first). Measured with the seed's
+#:   α and with α = 0.1, λ = 0.9: 0/20 and 3/20 seeds converge in 60 episodes. With any finite
+#:   κ a policy can wash the failure out of its window by moving back and forth into a state
+#:   whose value averages locked and unlocked doors; κ = 3 is the smallest window that keeps the
+#:   failure in every state from the failed pull to the throw of the hook, (B, B) → (A, B, B)
+#:   → (D, A, B, B) (κ = 2: 17/20 converged, 8 losses of a general policy over the seeds;
+#:   κ = 3: 20/20, 2 losses; κ = 4: 20/20, 1 loss — same α, λ, 60 episodes).
+#: * α = 0.1. The first pull at B succeeds on an unlocked door and fails on a locked one, and
+#:   every aliased state mixes both, so the transitions are stochastic for the learner; a
+#:   constant gain averages over about 1/α visits, while α = 0.9 keeps the last outcome and the
+#:   greedy policy flips after every locked episode (κ = 3, λ = 0.9: α = 0.9 converges in 6/20
+#:   seeds, α = 0.05–0.2 in 19–20/20).
+#: * λ = 0.9 (Watkins's traces, seed §4.2 "enhanced with eligibility traces", λ not given; as in
+#:   the locked maze).
+#: The seed's reward 20/k is kept: a constant reward converged in fewer seeds (κ = 2, α = 0.1,
+#: λ = 0.9: 6/20 against 17/20), as 20/k also charges the detours that wash out the window.
+DOOR_Q = QLearningConfig(kappa=3, alpha=0.1, trace_decay=0.9)
 
 
 @dataclass
@@ -280,27 +298,33 @@ def door_rig(locked: bool = True) -> DoorRig:
 
 @dataclass
 class DoorLearning:
-    """Q-learning of the door over seeds: learning cost per episode and convergence."""
+    """Q-learning of the door over seeds: learning cost per episode, convergence, and each seed's
+    final decided greedy plans (:func:`decided_plan`) for an unlocked and a locked door."""
 
     cost: dict[str, list[list[int]]] = field(default_factory=lambda: {"unlocked": [], "locked": []})
     greedy: dict[str, list[list[int | None]]] = field(default_factory=lambda: {"unlocked": [], "locked": []})
     converged: list[int | None] = field(default_factory=list)
+    plans: dict[str, list[list[EdgeKey] | None]] = field(default_factory=lambda: {"unlocked": [], "locked": []})
 
 
 def learn_door(env: PhysicalEnvironment, unlocked_optimal: int, episodes: int, config: QLearningConfig) -> DoorLearning:
     """Q(λ) on κ-histories; episodes alternate unlocked / locked (the learner is not told).
 
-    After every episode the greedy policy (:meth:`QLearner.greedy_plan`) is rolled out on an unlocked and
-    on a locked door;
-    the run has converged at the first episode after which, for every remaining episode, it
-    opens the unlocked door along its shortest path and also opens the locked door — the
-    general policy of seed A.3 §4.2.
+    Alternating gives every seed the same, balanced share of both doors; nothing in a κ-history
+    tells the learner the episode's number, so the door is unknown to it all the same.
+
+    After every episode the greedy policy (:meth:`QLearner.greedy_plan`, which fails on a tied
+    choice) of the one Q table is rolled out on an unlocked and on a locked door; the run has
+    converged at the first episode after which, for every remaining episode, it opens the
+    unlocked door along its shortest path and also opens the locked door — the general policy of
+    seed A.3 §4.2.
     """
     out = DoorLearning()
     for seed in range(SEEDS):
         learner = QLearner(config, seed=seed)
         costs: dict[str, list[int]] = {"unlocked": [], "locked": []}
         greedy: dict[str, list[int | None]] = {"unlocked": [], "locked": []}
+        plans: dict[str, list[EdgeKey] | None] = {}
         general = []
         for e in range(episodes):
             kind = "locked" if e % 2 else "unlocked"
@@ -309,7 +333,7 @@ def learn_door(env: PhysicalEnvironment, unlocked_optimal: int, episodes: int, c
             costs[kind].append(steps)
             for label in ("unlocked", "locked"):
                 env.initial_world_state = (label == "locked", True)
-                plan = decided_plan(learner, env)
+                plan = plans[label] = decided_plan(learner, env)
                 greedy[label].append(None if plan is None else len(plan))
             general.append(greedy["unlocked"][-1] == unlocked_optimal and greedy["locked"][-1] is not None)
         converged = None
@@ -320,6 +344,7 @@ def learn_door(env: PhysicalEnvironment, unlocked_optimal: int, episodes: int, c
         for label in ("unlocked", "locked"):
             out.cost[label].append(costs[label])
             out.greedy[label].append(greedy[label])
+            out.plans[label].append(plans[label])
         out.converged.append(converged)
     return out
 
@@ -344,10 +369,10 @@ def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     """The robot holds the lever handle of a door whose hook lock is thrown by lifting the handle
     (a push-push cam); the latch is released by pressing it down. It discovers the door's graph by
     probing down, up, pull and push with the CSF controller from a locked door (κ = 1), then
-    learns with Q(λ) on κ = 2 histories one policy that opens the door whether it is locked or not;
-    each episode's edges are executed on the robot (memoised per lock state). The graph's
-    shortest path and the learned policy are executed on a locked and an unlocked door and graded
-    on the hinge angle (> 20°)."""
+    learns with Q(λ) on κ-histories (:data:`DOOR_Q`) one policy that opens the door whether it is
+    locked or not; each episode's edges are executed on the robot (memoised per lock state). The
+    graph's shortest path and each seed's final learned policy are executed on a locked and an
+    unlocked door and graded on the hinge angle (> 20°)."""
     episodes = 40 if ctx.quick else 60
     config = QLearningConfig(kappa=int(ctx.option("kappa", str(DOOR_Q.kappa))),
                              alpha=float(ctx.option("alpha", str(DOOR_Q.alpha))),
@@ -370,21 +395,21 @@ def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     ctx.progress("Q-learning over 20 seeds", 0.4)
     learning = learn_door(env, unlocked_optimal, episodes, config)
     ctx.progress("grading the learned policy on the robot", 0.8)
-    final = QLearner(config, seed=0)
-    for e in range(episodes):
-        env.initial_world_state = (bool(e % 2), True)
-        final.episode(env)
-    learned = {}
-    for locked in (False, True):
-        env.initial_world_state = (locked, True)
-        learned[locked] = decided_plan(final, env)
     # executed after the last use of env: these runs move the robot behind the memo's back
-    plan = shortest_path_plan(graph)
-    opened, shortest = {}, {}
-    for locked in (False, True):
-        label = "locked" if locked else "unlocked"
-        opened[label] = execute_on_physics(rig, env, locked, learned[locked])
-        shortest[label] = execute_on_physics(rig, env, locked, plan)
+    runs: dict[tuple[bool, tuple[EdgeKey, ...] | None], bool] = {}
+
+    def opens(locked: bool, plan: Sequence[EdgeKey] | None) -> bool:
+        """Every distinct plan is executed once per lock state (the physics is the same)."""
+        key = (locked, None if plan is None else tuple(plan))
+        if key not in runs:
+            runs[key] = execute_on_physics(rig, env, locked, plan)
+        return runs[key]
+
+    opened = {label: [opens(label == "locked", plan) for plan in learning.plans[label]]
+              for label in ("unlocked", "locked")}
+    shortest_plan = shortest_path_plan(graph)
+    shortest = {label: opens(label == "locked", shortest_plan) for label in ("unlocked", "locked")}
+    general_truth = [u and lk for u, lk in zip(opened["unlocked"], opened["locked"], strict=True)]
     conv = stats(learning.converged)
     final_greedy = {label: [g[-1] for g in learning.greedy[label]] for label in ("unlocked", "locked")}
     metrics: dict[str, Any] = {
@@ -399,7 +424,9 @@ def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
         "unlocked_optimal_steps": unlocked_optimal,
         "final_greedy_steps": final_greedy,
         "shortest_path_opens": shortest,
-        "learned_policy_opens_door_truth": opened,
+        "learned_policy_opens_door_truth": {**{label: sum(v) for label, v in opened.items()},
+                                            "both": sum(general_truth), "seeds": SEEDS,
+                                            "per_seed": general_truth},
         "physical_transitions": env.physical_steps,
         "physical_time_s": env.physical_time_s,
         "equivalent_learning_time_s": env.equivalent_time_s,
@@ -417,7 +444,12 @@ def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     comparisons = [
         Comparison("episodes to a general policy (locked and unlocked)",
                    fmt(conv), "≈ 7 (6 on average)",
-                   "Q(λ), κ = 2, α = 0.3; episodes alternate unlocked/locked"),
+                   f"Q(λ), κ = {config.kappa}, α = {config.alpha:g}, λ = {config.trace_decay:g} (seed: κ = 1, "
+                   "α = 0.9); episodes alternate unlocked/locked; the greedy policy must open both doors to the "
+                   "end of the run"),
+        Comparison("final learned policies that open both doors (hinge > 20°)",
+                   f"{sum(general_truth)} / {SEEDS}", "general policy learned",
+                   "every seed's final greedy plans executed on the robot, graded by the mechanism"),
         Comparison("nodes found / true", f"{len(graph)} / {DOOR_NODES_TRUE}", "A, B, C, D (Fig. 8)", ""),
         Comparison("shortest path on a locked door", "opens" if shortest["locked"] else "fails",
                    "fails (§5)", "Dijkstra on the edges' lengths, executed blindly, graded by the hinge angle"),
