@@ -139,3 +139,19 @@ def test_search_rejects_an_edge_of_the_block_and_finds_the_hole() -> None:
     result = run_trial(_displacement_trial(21.0, 90.0, "search", 30.0))
     assert result.success, result.failure
     assert result.skill_verdict and result.failure is None
+
+
+@pytest.mark.slow
+def test_search_survives_the_flat_touch_on_the_chamfer_rim() -> None:
+    """Random start 4 of ``soft-displacement`` (seed 0): 9.23 mm toward 138.1° with a hole-pose error.
+    Its 84th touch rests the flat peg face on the chamfer's rim, where MuJoCo's native convex collider
+    once produced a 2.7 mm deep horizontal phantom contact that tripped the force reflex (peak 20.3 N);
+    on the scene's libccd collisions the search goes on and inserts. Graded from simulator truth."""
+    trial = _displacement_trial(9.230776672218807, 138.12391953427803, "search", 40.0,
+                                extra_error=(2.983259614735266e-4, 2.88501203265738e-4, 0.0),
+                                tilt=(0.1855419844806947, 0.1504592762678163))
+    result = run_trial(trial)
+    assert result.success, result.failure
+    assert result.skill_verdict and result.failure is None and result.stop_reason is None
+    assert result.peak_force_n <= 15.0
+    assert result.touches > 84  # it got past the touch that used to end the run

@@ -18,7 +18,7 @@ def test_pressing_down_gives_positive_z_and_matches_the_contact_force() -> None:
     controller = CartesianImpedance()
     skill = PressSkill([0.5, 0.0, BOX_TOP + 0.01], force=10.0, press_time=2.0, measure_window=1.0)
     recorder = Recorder(controller.signal_names, skill.signal_names)
-    recorder.add_probe("contact", ("fx", "fy", "fz"), ContactForceProbe(robot.model, robot.data, ["tool"]))
+    recorder.add_probe("contact", ("fx", "fy", "fz"), ContactForceProbe(robot, ["tool"]))
     result = loop.run(robot, skill, controller, max_duration=20.0, recorder=recorder)
     assert result.completed, result.detail
     rec = result.recording

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib.pyplot as plt
+import mujoco
 import numpy as np
 
 from tactile_skills import loop
@@ -111,12 +112,22 @@ class TrialResult:
 
 
 def peg_scene(holes: tuple[tuple[float, float, float], ...]) -> Scene:
-    """The Panda with the peg over a table carrying one hole block (80 × 80 mm) per hole mouth."""
+    """The Panda with the peg over a table carrying one hole block (80 × 80 mm) per hole mouth.
+
+    The convex collisions run on libccd (MuJoCo's ``nativeccd`` is disabled). With the native
+    GJK/EPA and multi-contact (MuJoCo 4.0.1), the flat peg face resting on the rim of the chamfer
+    in one of the 50 random starts of ``soft-displacement`` got a phantom contact with a 45°
+    chamfer stave, 2.7 mm deep and horizontal; its ~45 N lateral kick tripped the 25 N force
+    reflex within two ticks. libccd gives the same resting patch (43 contacts, ≤ 0.015 mm deep)
+    without it (tests/test_insertion.py).
+    """
     fixtures: list[dict[str, Any]] = [{"type": "table", "name": "table", "pos": [0.5, 0.0, 0.06],
                                        "size": [0.5, 0.6, 0.04]}]
     fixtures += [{"type": "hole_block", "name": f"hole{i}", "pos": list(p), "clearance": 0.0001}
                  for i, p in enumerate(holes)]
-    return Scene.from_config(SceneConfig.model_validate({"robot": {"tool": {"type": "peg"}}, "fixtures": fixtures}))
+    scene = Scene.from_config(SceneConfig.model_validate({"robot": {"tool": {"type": "peg"}}, "fixtures": fixtures}))
+    scene.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
+    return scene
 
 
 def _human_path(hole_b: np.ndarray) -> HandPath:
@@ -141,7 +152,7 @@ def run_trial(trial: Trial) -> TrialResult:
                          strategy=trial.strategy, search=trial.search)
     controller = seed_controller(trial.controller, dt=robot.dt)
     recorder = Recorder(controller.signal_names, skill.signal_names)
-    recorder.add_probe("peg_contact", ("fx", "fy", "fz"), ContactForceProbe(robot.model, robot.data, ["tool"]))
+    recorder.add_probe("peg_contact", ("fx", "fy", "fz"), ContactForceProbe(robot, ["tool"]))
     if trial.human:
         hand = SimulatedHand(robot.model, "tool", _human_path(np.array(trial.holes[1])), t_grab=0.0, t_release=0.0)
         robot.add_mechanism(hand)

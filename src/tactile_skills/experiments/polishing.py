@@ -315,7 +315,7 @@ def _circle(center: tuple[float, float], radius: float, Omega: float, h: float |
 def _run(ctx: ExperimentContext, robot: MujocoRobot, skill: PolishingSkill, controller: UnifiedForceImpedance,
          name: str, max_duration: float, hand: SimulatedHand | None = None) -> Run:
     recorder = Recorder(controller.signal_names, skill.signal_names)
-    recorder.add_probe("tool_contact", ("fx", "fy", "fz"), ContactForceProbe(robot.model, robot.data, ["tool"]))
+    recorder.add_probe("tool_contact", ("fx", "fy", "fz"), ContactForceProbe(robot, ["tool"]))
     forces: list[float] = []
     hands: list[FloatArray] = []
 

@@ -45,7 +45,7 @@ def press_box(ctx: ExperimentContext) -> ExperimentOutput:
     skill = PressSkill(guess, force=FORCE, press_time=press_time, measure_window=press_time - SETTLE)
     controller = CartesianImpedance()
     recorder = Recorder(controller.signal_names, skill.signal_names)
-    truth = ContactForceProbe(robot.model, robot.data, ["tool"])
+    truth = ContactForceProbe(robot, ["tool"])
     recorder.add_probe("tool_contact", ("fx", "fy", "fz"), truth)
     ctx.progress("pressing", 0.1)
     result = loop.run(robot, skill, controller, max_duration=30.0, safety=SafetyLayer(config.safety),
