@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 from functools import cache
 from itertools import pairwise
 from pathlib import Path
-from typing import Any, cast
+from typing import Any, TypeVar, cast
 
 import matplotlib.pyplot as plt
 import networkx as nx
@@ -72,11 +72,14 @@ from tactile_skills.log.report import Comparison
 from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.state import RobotState
 from tactile_skills.sim.door import Door, DoorMechanism
+from tactile_skills.sim.fixtures import Fixture
 from tactile_skills.sim.gearbox import GEARS, Gearbox, GearboxMechanism
 from tactile_skills.sim.plate_lamp import PlateLamp, PlateLampMechanism
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.skills.base import SkillRun
 from tactile_skills.skills.moves import hold, move_to
+
+F = TypeVar("F", bound=Fixture)
 
 #: Q-learning runs per task (seed A.3 Fig. 7/9: 20).
 SEEDS = 20
@@ -107,8 +110,14 @@ def place_at_grip(grip_local: Sequence[float]) -> list[float]:
     return [float(t - g) for t, g in zip(ready_tcp(), grip_local, strict=True)]
 
 
-def build_robot(fixture: dict[str, Any]) -> MujocoRobot:
-    return MujocoRobot(Scene.from_config(SceneConfig.model_validate({"fixtures": [fixture]})))
+def build_robot(fixture: F, grip_local: Sequence[float]) -> tuple[MujocoRobot, F]:
+    """The robot with ``fixture`` placed so that its ``grip_local`` point is at the ready TCP, and
+    the placed fixture (as compiled into the scene)."""
+    config = {**fixture.model_dump(), "pos": place_at_grip(grip_local)}
+    robot = MujocoRobot(Scene.from_config(SceneConfig.model_validate({"fixtures": [config]})))
+    placed = robot.scene.config.fixture(fixture.name)
+    assert isinstance(placed, type(fixture))
+    return robot, placed
 
 
 class GuidedMoves:
@@ -281,9 +290,7 @@ class DoorRig:
 
 def door_rig(locked: bool = True) -> DoorRig:
     door = Door(name="door", open_limit_deg=DOOR_STOP_DEG, locked=locked)
-    robot = build_robot({**door.model_dump(), "pos": place_at_grip(door.grip)})
-    fixture = robot.scene.config.fixture("door")
-    assert isinstance(fixture, Door)
+    robot, fixture = build_robot(door, door.grip)
     mech = fixture.attach(robot)
     robot.read()
     mech.grasp.close(robot.data)
@@ -478,9 +485,7 @@ SEED_SHIFTS = (("2", "3"), ("3", "4"))
 
 def gear_rig() -> tuple[MujocoRobot, Gearbox, GearboxMechanism, ConstraintExplorer]:
     gb = Gearbox(name="gearbox")
-    robot = build_robot({**gb.model_dump(), "pos": place_at_grip((gb.throw, 0.0, gb.knob_height))})
-    fixture = robot.scene.config.fixture("gearbox")
-    assert isinstance(fixture, Gearbox)
+    robot, fixture = build_robot(gb, (gb.throw, 0.0, gb.knob_height))
     mech = fixture.attach(robot)
     mech.set_lever(fixture.throw, 0.0)
     robot.read()
@@ -664,9 +669,7 @@ SEAT_PRESS_HOLD = 1.0
 
 def lamp_rig() -> tuple[MujocoRobot, PlateLamp, PlateLampMechanism]:
     lamp = PlateLamp(name="lamp")
-    robot = build_robot({**lamp.model_dump(), "pos": place_at_grip(lamp.cover_grip)})
-    fixture = robot.scene.config.fixture("lamp")
-    assert isinstance(fixture, PlateLamp)
+    robot, fixture = build_robot(lamp, lamp.cover_grip)
     mech = fixture.attach(robot)
     robot.read()
     mech.cover_grasp.close(robot.data)
