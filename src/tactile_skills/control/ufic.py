@@ -106,6 +106,7 @@ class UnifiedForceImpedance:
         self._eff = Reference()
         self._anchor_p = np.zeros(3)
         self._anchor_q = np.array([1.0, 0.0, 0.0, 0.0])
+        self._anchored = False
         self._stiffness = np.zeros(6)
         self._wrench = np.zeros(6)
         self._f_task = np.zeros(6)
@@ -133,6 +134,7 @@ class UnifiedForceImpedance:
         self.rho_frc = 1.0
         self._anchor_p[:] = 0.0
         self._anchor_q[:] = (1.0, 0.0, 0.0, 0.0)
+        self._anchored = False
 
     def _wants_anchor(self, state: RobotState, ref: Reference) -> bool:
         """Below the anchor threshold, or ready to re-stiffen but blocked by the guard (last tick's S)."""
@@ -148,10 +150,13 @@ class UnifiedForceImpedance:
         if not self.config.reanchor:
             return eff
         if self._wants_anchor(state, ref):
+            self._anchored = True
             np.subtract(state.p, ref.p_d, out=self._anchor_p)
             if self.config.reanchor_orientation:
                 mujoco.mju_negQuat(self._qtmp, ref.quat_d)
                 mujoco.mju_mulQuat(self._anchor_q, state.quat, self._qtmp)
+        if not self._anchored:  # no offset yet: the reference as given
+            return eff
         np.add(eff.p_d, self._anchor_p, out=eff.p_d)
         np.add(eff.p_contact, self._anchor_p, out=eff.p_contact)
         mujoco.mju_mulQuat(eff.quat_d, self._anchor_q, ref.quat_d)
