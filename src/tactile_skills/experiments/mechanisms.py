@@ -277,6 +277,9 @@ DOOR_DISCOVERY = DiscoveryConfig(path_tolerance=0.005, node_tolerance=0.02, min_
 #:   the locked maze).
 #: The seed's reward 20/k is kept: a constant reward converged in fewer seeds (κ = 2, α = 0.1,
 #: λ = 0.9: 6/20 against 17/20), as 20/k also charges the detours that wash out the window.
+#: The figures above were measured before the cam re-armed half-way down (sim/door.py); with the
+#: repeatable cam, quick runs (40 episodes) converge in 1/20 seeds (κ = 1, α = 0.9), 5/20 (κ = 1,
+#: α = 0.1), 19/20 (κ = 2, α = 0.1) and the full run (κ = 3) in 20/20 after 15.7 ± 11.8 episodes.
 DOOR_Q = QLearningConfig(kappa=3, alpha=0.1, trace_decay=0.9)
 
 

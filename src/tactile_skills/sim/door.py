@@ -32,7 +32,10 @@ catches the hook tongue while ψ is below about half of ``hook_unlocked_deg``.
 
 Throwing the hook: a push-push cam, as in a retractable ballpoint pen (seed A.3 §4.1): every
 full lift of the handle (to within ``toggle_margin_deg`` of its upper stop, after it was back
-below horizontal) toggles the hook between locked and unlocked. The cam is the mechanism
+below half of ``handle_up_deg``) toggles the hook between locked and unlocked. The cam re-arms
+half-way down rather than at horizontal, where the handle rests between moves (the start of a
+lift): at horizontal it re-armed or not with the handle's sub-degree play, so the same lift
+toggled the hook in one run and not in another. The cam is the mechanism
 :class:`DoorMechanism`: it switches the set point of a spring (``hook_stiffness``, damped)
 that drives the hook, which then moves by the physics. So a locked door opens with *up (throw
 the hook), down (release the latch), pull*, an unlocked one with *down, pull*; lifting the
@@ -262,7 +265,7 @@ class DoorMechanism:
 
     A :class:`~tactile_skills.robot.mujoco_robot.Mechanism`; the robot never sees it. The cam
     state is the hook's set point (:attr:`lock_set`) and whether the handle has come back below
-    horizontal since the last throw (:attr:`armed`); it is not part of MuJoCo's state, so after
+    half of its lift since the last throw (:attr:`armed`); it is not part of MuJoCo's state, so after
     a reset or a restored snapshot :meth:`set_lock` puts it (and the hook) right.
     """
 
@@ -279,13 +282,14 @@ class DoorMechanism:
         self._hook_dof = int(hook.dofadr[0])
         self._unlocked = math.radians(door.hook_unlocked_deg)
         self._trip = math.radians(door.handle_up_deg - door.toggle_margin_deg)
+        self._rearm = math.radians(door.handle_up_deg / 2.0)
         self.grip_site = model.site(f"{n}_grip").id
         self.lock_set = door.locked
         self.armed = True
 
     def before_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         phi = float(data.qpos[self._handle])
-        if phi <= 0.0:
+        if phi <= self._rearm:
             self.armed = True
         elif self.armed and phi >= self._trip:
             self.lock_set, self.armed = not self.lock_set, False
