@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
 import pytest
 
 from tactile_skills.data import data_path
@@ -66,3 +67,10 @@ def test_empty_file_is_the_default_scene(tmp_path: Path) -> None:
 def test_free_box_has_a_joint(tmp_path: Path) -> None:
     scene = Scene.from_yaml(write(tmp_path, "fixtures: [{type: box, name: crate, fixed: false, mass: 0.5}]"))
     assert scene.model.nv == 9 + 6
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_physics_selects_the_convex_collider(native: bool) -> None:
+    scene = Scene.from_config(SceneConfig.model_validate({"physics": {"native_ccd": native}}))
+    disabled = bool(scene.model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD))
+    assert disabled is not native

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib.pyplot as plt
-import mujoco
 import numpy as np
 
 from tactile_skills import loop
@@ -114,7 +113,7 @@ class TrialResult:
 def peg_scene(holes: tuple[tuple[float, float, float], ...]) -> Scene:
     """The Panda with the peg over a table carrying one hole block (80 × 80 mm) per hole mouth.
 
-    The convex collisions run on libccd (MuJoCo's ``nativeccd`` is disabled). With the native
+    The convex collisions run on libccd (``physics.native_ccd: false``). With the native
     GJK/EPA and multi-contact (MuJoCo 4.0.1), the flat peg face resting on the rim of the chamfer
     in one of the 50 random starts of ``soft-displacement`` got a phantom contact with a 45°
     chamfer stave, 2.7 mm deep and horizontal; its ~45 N lateral kick tripped the 25 N force
@@ -125,9 +124,8 @@ def peg_scene(holes: tuple[tuple[float, float, float], ...]) -> Scene:
                                        "size": [0.5, 0.6, 0.04]}]
     fixtures += [{"type": "hole_block", "name": f"hole{i}", "pos": list(p), "clearance": 0.0001}
                  for i, p in enumerate(holes)]
-    scene = Scene.from_config(SceneConfig.model_validate({"robot": {"tool": {"type": "peg"}}, "fixtures": fixtures}))
-    scene.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
-    return scene
+    config = {"robot": {"tool": {"type": "peg"}}, "physics": {"native_ccd": False}, "fixtures": fixtures}
+    return Scene.from_config(SceneConfig.model_validate(config))
 
 
 def _human_path(hole_b: np.ndarray) -> HandPath:

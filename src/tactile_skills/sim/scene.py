@@ -79,12 +79,18 @@ class RobotConfig(Config):
 
 
 class PhysicsConfig(Config):
-    """Solver settings. The time step is fixed at 1 ms (the Franka control rate)."""
+    """Solver settings. The time step is fixed at 1 ms (the Franka control rate).
+
+    ``native_ccd``: MuJoCo's own convex collider (its default); ``False`` selects libccd, which
+    the peg-in-hole scenes need (a phantom contact on the chamfer, see
+    :func:`tactile_skills.experiments.peg_in_hole.peg_scene`).
+    """
 
     cone: Literal["pyramidal", "elliptic"] = "elliptic"
     impratio: PositiveFloat = Field(1.0, le=100.0)
     iterations: PositiveInt = Field(100, le=1000)
     noslip_iterations: int = Field(0, ge=0, le=100)
+    native_ccd: bool = True
 
 
 class SceneConfig(Config):
@@ -224,6 +230,8 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     opt.impratio = config.physics.impratio
     opt.iterations = config.physics.iterations
     opt.noslip_iterations = config.physics.noslip_iterations
+    if not config.physics.native_ccd:
+        opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
     if config.robot.tool is None:
         mount_bare_tcp(spec)
     else:
