@@ -203,10 +203,6 @@ class MujocoRobot:
     def close(self) -> None:
         """Nothing to release in simulation; the arm keeps its last torque until reset."""
 
-    def true_external_joint_torque(self) -> FloatArray:
-        """Noise-free external joint torque of the last step (for grading and tests only)."""
-        return self._tau_true.copy()
-
     def _read_ft_physics(self) -> None:
         """Payload-compensated F/T wrench on the tool at the flange, in the flange frame."""
         adr = self.scene.ft_sensor_adr

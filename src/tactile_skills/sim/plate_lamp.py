@@ -49,7 +49,6 @@ import numpy as np
 from pydantic import Field, PositiveFloat, model_validator
 
 from tactile_skills.geometry.rotations import (
-    FloatArray,
     matrix_from_quat,
     quat_conjugate,
     quat_multiply,
@@ -388,7 +387,6 @@ class PlateLampMechanism:
         self.bulb_grasp = Grasp(model, f"{n}_bulb_grasp")
         self._z = int(model.joint(f"{n}_bulb_z").qposadr[0])
         self._turn = int(model.joint(f"{n}_bulb_turn").qposadr[0])
-        self.cover_site = model.site(f"{n}_cover_grip").id
         self.bulb_site = model.site(f"{n}_bulb_grip").id
 
     def before_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -419,19 +417,9 @@ class PlateLampMechanism:
         """The side pins hold the cover."""
         return self.pins.holding(self.data)
 
-    def cover_lift(self) -> float:
-        """Height of the cover above its seat (m)."""
-        d, b = self.data, self.pins.base
-        R = d.xmat[b].reshape(3, 3)
-        return float((R.T @ (d.xpos[self.pins.cover] - d.xpos[b]))[2] - self.lamp.cover_grip[2])
-
     def truth(self) -> dict[str, Any]:
         distance, angle = self.pins.seat_error(self.data)
         return {"cover_on": self.cover_on(), "cover_seat_error_m": distance,
                 "cover_seat_error_deg": math.degrees(angle),
                 "bulb_height_m": self.bulb_height(), "bulb_angle_deg": math.degrees(self.bulb_angle()),
                 "bulb_seated": self.bulb_seated(), "bulb_out": self.bulb_out()}
-
-    def cover_pose(self) -> tuple[FloatArray, FloatArray]:
-        """World pose of the cover's grip: position (m), orientation (w, x, y, z)."""
-        return self.data.site_xpos[self.cover_site].copy(), self.data.xquat[self.pins.cover].copy()

@@ -79,7 +79,3 @@ class PlateMotion:
     def after_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Nothing to do after the step."""
 
-
-def plate_height(data: mujoco.MjData, motion: PlateMotion, plate: MovingPlate) -> float:
-    """Current top height of the plate (m, ground truth for grading)."""
-    return float(data.mocap_pos[motion.mocap, 2] + plate.size[2])
