@@ -8,12 +8,14 @@ where nothing, or a fake server of the wrong protocol version, answers.
 from __future__ import annotations
 
 import math
+import struct
 import subprocess
 import sys
 import textwrap
 import time
 import types
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,6 +28,7 @@ from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.control.reference import Reference
 from tactile_skills.errors import ConfigError, RobotConnectionError
 from tactile_skills.geometry.rotations import quat_from_rotvec
+from tactile_skills.robot.cpu_latency import CpuLatencyRequest
 from tactile_skills.robot.franka import FrankaConfig, FrankaRobot, RobotFault
 from tactile_skills.robot.safety import StopReason
 from tactile_skills.robot.state import RobotState
@@ -474,3 +477,35 @@ def test_wrong_protocol_version(real_pylibfranka: types.ModuleType) -> None:
     assert str(err.value) == (
         f"Franka at {host}: libfranka: Incompatible library version (server version: 3, library version: 10)"
     )
+
+
+def test_cpu_latency_request_writes_the_bound_and_releases(tmp_path: Path) -> None:
+    device = tmp_path / "cpu_dma_latency"
+    device.write_bytes(b"")
+    request = CpuLatencyRequest(0, device=str(device))
+    assert request.held
+    assert struct.unpack("i", device.read_bytes()) == (0,)
+    request.release()
+    request.release()
+    assert not request.held
+
+
+def test_cpu_latency_request_without_the_device_warns_and_holds_nothing(tmp_path: Path,
+                                                                         caplog: pytest.LogCaptureFixture) -> None:
+    request = CpuLatencyRequest(0, device=str(tmp_path / "missing"))
+    assert not request.held
+    assert "cannot hold a CPU latency of 0 µs" in caplog.text
+    with pytest.raises(ValueError, match="CPU latency must be >= 0"):
+        CpuLatencyRequest(-1)
+
+
+def test_robot_holds_the_cpu_latency_only_while_connected(fake: types.ModuleType, monkeypatch: pytest.MonkeyPatch,
+                                                           tmp_path: Path) -> None:
+    device = tmp_path / "cpu_dma_latency"
+    device.write_bytes(b"")
+    monkeypatch.setattr("tactile_skills.robot.cpu_latency.PM_QOS_DEVICE", str(device))
+    robot = FrankaRobot(config(cpu_latency_us=20))
+    assert robot.cpu_latency_held and struct.unpack("i", device.read_bytes()) == (20,)
+    robot.close()
+    assert not robot.cpu_latency_held
+    assert not FrankaRobot(config(cpu_latency_us=None)).cpu_latency_held

@@ -13,6 +13,7 @@ instance, so reading it costs a plain attribute lookup; assigning to it copies i
 from __future__ import annotations
 
 import copy
+import itertools
 from collections.abc import Callable
 from typing import Any, ClassVar
 
@@ -113,6 +114,19 @@ class PackedRecord:
     def layout(cls) -> tuple[tuple[str, int], ...]:
         """``(name, size)`` of each packed field in buffer order."""
         return tuple((f.name, f.size) for f in cls._fields)
+
+    @classmethod
+    def span(cls, *names: str) -> slice:
+        """The buffer slice covering the fields ``names``, which must follow each other in this
+        order (so one vector operation or one ``struct`` pack covers them all)."""
+        slices = {f.name: f.slice for f in cls._fields}
+        missing = [n for n in names if n not in slices]
+        if missing or not names:
+            raise ValueError(f"{cls.__name__} has no packed fields {missing or list(names)}")
+        parts = [slices[n] for n in names]
+        if any(a.stop != b.start for a, b in itertools.pairwise(parts)):
+            raise ValueError(f"{cls.__name__} fields {names} do not follow each other in the packed buffer")
+        return slice(parts[0].start, parts[-1].stop)
 
     @property
     def packed(self) -> FloatArray:

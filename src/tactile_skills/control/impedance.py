@@ -77,8 +77,8 @@ class CartesianImpedance:
         np.multiply(stiffness, e, out=out)
         np.multiply(d, self.velocity_error, out=self.damping_wrench)
         out += self.damping_wrench
-        if ref.accel_d.any():
-            out += state.Lambda @ ref.accel_d
+        np.dot(state.Lambda, ref.accel_d, out=self._tmp6)
+        out += self._tmp6
         return out
 
     def joint_torque(self, state: RobotState, ref: Reference, wrench: FloatArray) -> FloatArray:

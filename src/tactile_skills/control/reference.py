@@ -82,17 +82,21 @@ class Reference(PackedRecord):
     def problem(self) -> str | None:
         """Name the first invalid field (non-finite value, negative gain), or ``None``.
 
-        One sum and two minima per tick when the reference is valid.
+        One sum and one minimum per tick when the reference is valid.
         """
-        if not math.isfinite(float(self.packed.sum())):
+        if not math.isfinite(float(np.add.reduce(self._buf))):
             for name, _ in self.layout():
                 value = getattr(self, name)
                 if not np.all(np.isfinite(value)):
                     return f"reference.{name} is not finite: {value}"
-        if self.stiffness.min() < 0.0:
-            return f"reference.stiffness must be >= 0 on every axis, got {self.stiffness}"
-        if self.damping_ratio.min() < 0.0:
-            return f"reference.damping_ratio must be >= 0 on every axis, got {self.damping_ratio}"
-        if self.nullspace_stiffness < 0.0:
-            return f"reference.nullspace_stiffness must be >= 0, got {self.nullspace_stiffness}"
+        if np.minimum.reduce(self._buf[_GAINS]) < 0.0 or self.nullspace_stiffness < 0.0:
+            for name in ("stiffness", "damping_ratio", "nullspace_stiffness"):
+                value = getattr(self, name)
+                if np.min(value) < 0.0:
+                    where = "" if isinstance(value, float) else " on every axis"
+                    return f"reference.{name} must be >= 0{where}, got {value}"
         return None
+
+
+#: The buffer entries of ``stiffness`` and ``damping_ratio`` (adjacent), checked in one minimum.
+_GAINS = Reference.span("stiffness", "damping_ratio")

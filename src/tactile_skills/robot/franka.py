@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import struct
 import time
 from dataclasses import dataclass
 from enum import StrEnum
@@ -65,14 +66,15 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
-from scipy.linalg import lapack
+import numpy.typing as npt
+from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, model_validator
 
 from tactile_skills.config import Config
 from tactile_skills.errors import RobotConnectionError
 from tactile_skills.geometry.frames import Pose
 from tactile_skills.geometry.rotations import FloatArray
-from tactile_skills.robot.dynamics import task_space_inertia_into
+from tactile_skills.robot.cpu_latency import CpuLatencyRequest
+from tactile_skills.robot.dynamics import mass_inverse_jacobian_into, task_space_inertia_into
 from tactile_skills.robot.safety import SafetyLayer, SafetyLimits, StopReason, Workspace
 from tactile_skills.robot.state import N_JOINTS, RobotState
 
@@ -88,6 +90,32 @@ _IDENTITY_4x4 = [float(v) for v in np.eye(4).flatten(order="F")]
 _TIMING_WINDOW = 1 << 16
 # control_command_success_rate is a window over the last 100 commands.
 _RATE_WINDOW = 100
+
+
+# libfranka's per-tick lists, packed as doubles: q, dq, tau_ext_hat_filtered (7 each) and the
+# two external wrenches (6 each) straight into RobotState's buffer; O_T_EE (16), the zero
+# Jacobian (42), the mass matrix (49) and Coriolis (7), all column-major, into a raw buffer.
+_JOINTS_PACK = struct.Struct(f"{3 * N_JOINTS}d")
+_JOINTS_OFFSET = 8 * RobotState.span("q", "dq", "tau_ext").start
+_WRENCH_PACK = struct.Struct("12d")
+_WRENCH_OFFSET = 8 * RobotState.span("wrench_ext_O", "wrench_ext_tcp").start
+_MODEL_PACK = struct.Struct(f"{16 + 42 + 49 + N_JOINTS}d")
+
+
+def _col_major_order(rows: int, cols: int, start: int) -> npt.NDArray[np.intp]:
+    """Indices into a column-major ``rows × cols`` block at ``start`` that read it in C order."""
+    return start + np.arange(rows * cols).reshape(cols, rows).T.reshape(-1)
+
+
+#: raw → [R (9), J (42), M (49), coriolis (7)] in C order: R is O_T_EE's upper-left block.
+_MODEL_ORDER = np.concatenate([
+    _col_major_order(4, 4, 0).reshape(4, 4)[:3, :3].reshape(-1),
+    _col_major_order(6, N_JOINTS, 16),
+    _col_major_order(N_JOINTS, N_JOINTS, 58),
+    np.arange(107, 114),
+])
+#: raw → p: O_T_EE's translation column.
+_POSITION_ORDER = np.array([12, 13, 14])
 
 
 class CollisionThresholds(Config):
@@ -160,6 +188,11 @@ class FrankaConfig(Config):
         realtime: require a real-time kernel (libfranka ``kEnforce``); ``False`` only for
             simulators.
         dry_run: connect, read and run everything but send zero torque.
+        cpu_latency_us: while connected, hold a Linux PM QoS request that keeps every CPU's
+            wake-up latency at most this many µs (:mod:`tactile_skills.robot.cpu_latency`), so
+            the idle time between ticks does not put the control CPU to sleep; ``None`` leaves
+            the CPUs' power management alone. Needs write access to ``/dev/cpu_dma_latency``
+            (root); without it control runs and a warning says so.
     """
 
     host: str = Field(min_length=1)
@@ -171,6 +204,7 @@ class FrankaConfig(Config):
     tcp: TcpConfig | None = None
     realtime: bool = True
     dry_run: bool = False
+    cpu_latency_us: NonNegativeInt | None = Field(0, le=1000)
 
     def safety_limits(self) -> SafetyLimits:
         """The per-tick limits of this robot (Franka torque and rate limits, these speeds and box)."""
@@ -257,19 +291,6 @@ def classify_fault(error: BaseException, network_error: type[BaseException]) -> 
     return RobotFault.ERROR
 
 
-def mass_inverse_into(out: FloatArray, M: FloatArray, B: FloatArray) -> FloatArray:
-    """``M⁻¹ B`` into ``out`` through a Cholesky factorisation of the inertia ``M`` (~2 µs against
-    ~5 µs for ``np.linalg.solve``); the pseudo-inverse should ``M`` not be positive definite."""
-    chol, info = lapack.dpotrf(M)
-    if info == 0:
-        X, info = lapack.dpotrs(chol, B)
-        if info == 0:
-            out[:] = X
-            return out
-    out[:] = np.linalg.pinv(M) @ B
-    return out
-
-
 def col_major_into(out: FloatArray, flat: Any) -> FloatArray:
     """Fill the C-ordered matrix ``out`` from libfranka's column-major flat array."""
     out.T.flat[:] = flat
@@ -304,7 +325,15 @@ class FrankaRobot:
         #: 100-command window is full.
         self.success_rate = 0.0
         self.min_success_rate = 1.0
-        self._T = np.eye(4)
+        st = self.state
+        self._raw = np.zeros(_MODEL_PACK.size // 8)
+        self._dyn = np.zeros(len(_MODEL_ORDER))
+        st.R, st.J = self._dyn[:9].reshape(3, 3), self._dyn[9:51].reshape(6, N_JOINTS)
+        st.M, st.coriolis = self._dyn[51:100].reshape(N_JOINTS, N_JOINTS), self._dyn[100:]
+        st.M_inv_JT = np.zeros((N_JOINTS, 6), order="F")
+        self._A = np.zeros((6, 6))
+        self._wrenches = st.packed[RobotState.span("wrench_ext_O", "wrench_ext_tcp")]
+        self._state_bytes, self._raw_bytes = st.packed.data, self._raw.data
         self._zero = np.zeros(N_JOINTS)
         self._tick_ns = np.zeros(_TIMING_WINDOW, dtype=np.int64)
         self._ticks = 0
@@ -314,16 +343,19 @@ class FrankaRobot:
         self._t_origin: float | None = None
         self._pending = False
         rt = pf.RealtimeConfig.kEnforce if config.realtime else pf.RealtimeConfig.kIgnore
+        self._latency = None if config.cpu_latency_us is None else CpuLatencyRequest(config.cpu_latency_us)
         try:
             self._robot = pf.Robot(config.host, rt)
             self._configure()
             self._model = self._robot.load_model()
             self._control = self._robot.start_torque_control()
         except pf.RealtimeException as e:
+            self._release_latency()
             raise RobotConnectionError(
                 f"Franka at {config.host}: {first_line(e)}; set realtime: false only for a simulator"
             ) from None
         except self._errors as e:
+            self._release_latency()
             raise RobotConnectionError(f"Franka at {config.host}: {first_line(e)}") from None
         self._cmd = pf.Torques([0.0] * N_JOINTS)
 
@@ -366,27 +398,27 @@ class FrankaRobot:
         return self.state
 
     def _fill(self, s: Any) -> None:
-        st, m, T = self.state, self._model, self._T
+        """Map one libfranka state into :attr:`state`: two ``struct`` packs of the state's and
+        the model's lists straight into float buffers, one permutation (column-major → C order)
+        into the views ``R``, ``J``, ``M``, ``coriolis``, and the derived terms."""
+        st = self.state
         now = s.time.to_sec()
         if self._t_origin is None:
             self._t_origin = now
         st.t = now - self._t_origin
-        st.q[:] = s.q
-        st.dq[:] = s.dq
-        col_major_into(T, s.O_T_EE)
-        st.R[:] = T[:3, :3]
-        st.p[:] = T[:3, 3]
-        mujoco.mju_mat2Quat(st.quat, st.R.reshape(9))
-        col_major_into(st.J, m.zero_jacobian(s))
+        buf, m = self._state_bytes, self._model
+        _JOINTS_PACK.pack_into(buf, _JOINTS_OFFSET, *s.q, *s.dq, *s.tau_ext_hat_filtered)
+        _WRENCH_PACK.pack_into(buf, _WRENCH_OFFSET, *s.O_F_ext_hat_K, *s.K_F_ext_hat_K)
+        np.negative(st.tau_ext, out=st.tau_ext)
+        np.negative(self._wrenches, out=self._wrenches)
+        _MODEL_PACK.pack_into(self._raw_bytes, 0, *s.O_T_EE, *m.zero_jacobian(s), *m.mass(s), *m.coriolis(s))
+        self._raw.take(_MODEL_ORDER, out=self._dyn)
+        self._raw.take(_POSITION_ORDER, out=st.p)
+        mujoco.mju_mat2Quat(st.quat, self._dyn[:9])
         np.dot(st.J, st.dq, out=st.twist)
-        col_major_into(st.M, m.mass(s))
-        st.coriolis[:] = m.coriolis(s)
-        mass_inverse_into(st.M_inv_JT, st.M, st.J.T)
-        task_space_inertia_into(st.Lambda, st.J, st.M_inv_JT)
-        np.negative(s.tau_ext_hat_filtered, out=st.tau_ext)
-        np.negative(s.O_F_ext_hat_K, out=st.wrench_ext_O)
-        np.negative(s.K_F_ext_hat_K, out=st.wrench_ext_tcp)
-        self.success_rate = float(s.control_command_success_rate)
+        mass_inverse_jacobian_into(st.M_inv_JT, st.M, st.J)
+        task_space_inertia_into(st.Lambda, st.J, st.M_inv_JT, self._A)
+        self.success_rate = s.control_command_success_rate
         if self._ticks >= _RATE_WINDOW:
             self.min_success_rate = min(self.min_success_rate, self.success_rate)
 
@@ -418,12 +450,15 @@ class FrankaRobot:
         """Torque commands sent since control started."""
         return self._ticks
 
-    def tick_timing(self) -> TickTiming:
-        """Median, 99th percentile and maximum of our per-tick time; zeros before the first tick."""
-        n = min(self._ticks, _TIMING_WINDOW)
-        if n == 0:
+    def tick_timing(self, since: int = 0) -> TickTiming:
+        """Median, 99th percentile and maximum of our per-tick time over the ticks numbered
+        ``since`` and later (0: all) still in the window of the last 65536; zeros if none."""
+        first = max(since, self._ticks - _TIMING_WINDOW, 0)
+        n = self._ticks - first
+        if n <= 0:
             return TickTiming(0, 0.0, 0.0, 0.0)
-        us, cpu = self._tick_ns[:n] / 1000.0, self._tick_cpu[:n] / 1000.0
+        idx = np.arange(first, self._ticks) % _TIMING_WINDOW
+        us, cpu = self._tick_ns[idx] / 1000.0, self._tick_cpu[idx] / 1000.0
         return TickTiming(n, float(np.median(us)), float(np.percentile(us, 99)), float(us.max()),
                           float(np.median(cpu)), float(np.percentile(cpu, 99)))
 
@@ -438,6 +473,16 @@ class FrankaRobot:
         self._control = None
         self._model = None
         self._robot = None
+        self._release_latency()
+
+    @property
+    def cpu_latency_held(self) -> bool:
+        """Whether the CPU latency request of :attr:`FrankaConfig.cpu_latency_us` is held."""
+        return self._latency is not None and self._latency.held
+
+    def _release_latency(self) -> None:
+        if self._latency is not None:
+            self._latency.release()
 
     def _finish(self, tau: FloatArray) -> None:
         """End the motion: one last command with ``motion_finished`` set."""

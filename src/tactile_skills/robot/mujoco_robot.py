@@ -76,6 +76,7 @@ class MujocoRobot:
         self._jacp = self._J_full[:3]
         self._jacr = self._J_full[3:]
         self._MinvJT_full = np.zeros((6, nv))
+        self._A = np.zeros((6, 6))
         self._M_full = np.zeros((nv, nv))
         self._tau_true = np.zeros(N_JOINTS)
         self._ft_raw = np.zeros(6)
@@ -157,7 +158,7 @@ class MujocoRobot:
         # rigid-gripper 7x7 one).
         mujoco.mj_solveM(m, d, self._MinvJT_full, self._J_full)
         st.M_inv_JT[:] = self._MinvJT_full[:, :n].T
-        task_space_inertia_into(st.Lambda, J, st.M_inv_JT)
+        task_space_inertia_into(st.Lambda, J, st.M_inv_JT, self._A)
         np.subtract(d.qfrc_bias[:n], d.qfrc_gravcomp[:n], out=st.coriolis)
         tau_ext = st.tau_ext
         tau_ext[:] = self._tau_sensor.value

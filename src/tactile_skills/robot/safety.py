@@ -43,6 +43,10 @@ Vec7 = tuple[float, float, float, float, float, float, float]
 Vec3 = tuple[float, float, float]
 
 
+#: The bound of an entry without a limit in :meth:`SafetyLayer._within_limits`.
+_UNLIMITED = 1e300
+
+
 class StopReason(StrEnum):
     """Why the safety layer stopped a run."""
 
@@ -121,6 +125,7 @@ class SafetyLayer:
         self._delta = np.zeros(7)
         self._out = np.zeros(7)
         self._scratch = np.zeros(7)
+        self._init_margins()
         self.saturated_ticks = 0
         self.rate_limited_ticks = 0
         self.detail = ""
@@ -137,8 +142,12 @@ class SafetyLayer:
 
         ``safe_tau`` is an internal buffer, valid until the next call.
         """
-        reason = self._stop_reason(state, tau)
         out = self._out
+        if self._within_limits(state, tau):
+            out[:] = tau
+            self._prev[:] = tau
+            return out, None
+        reason = self._stop_reason(state, tau)
         if reason is not None:
             out[:] = self._prev
             return out, reason
@@ -159,6 +168,58 @@ class SafetyLayer:
             self.saturated_ticks += 1
         self._prev[:] = out
         return out, None
+
+    def _init_margins(self) -> None:
+        """Lay out the margin vector of :meth:`_within_limits`.
+
+        ``g`` gathers every always-finite state entry (q, dq and p first), then ``τ − τ_prev``
+        and ``τ``; ``|g − centre| − half`` is ``<= 0`` exactly when q, dq, p, Δτ and τ are inside
+        their limits (joint range minus margin, velocity limit, workspace box, rate limit,
+        torque limit), and about ``−1e300`` for entries without a limit unless they are inf or NaN (a finite bound, so
+        no ``inf − inf`` arises). Three
+        more entries hold ``|v|² − v_max²``, ``|ω|² − ω_max²`` and ``|f|² − f_max²``.
+        """
+        fields = {f.name: f.slice for f in RobotState._fields}
+        first = [fields["q"], fields["dq"], fields["p"]]
+        limited = np.concatenate([np.arange(sl.start, sl.stop) for sl in first])
+        rest = np.setdiff1d(np.arange(RobotState.N_CORE), limited)
+        self._gather = np.concatenate([limited, rest])
+        n_state, n = len(self._gather), len(self._gather) + 14
+        centre, half = np.zeros(n), np.full(n, _UNLIMITED)
+        centre[:7], half[:7] = (self._q_lo + self._q_hi) / 2, (self._q_hi - self._q_lo) / 2
+        half[7:14] = self._dq_max
+        if self._ws is not None:
+            centre[14:17], half[14:17] = (self._ws[0] + self._ws[1]) / 2, (self._ws[1] - self._ws[0]) / 2
+        half[n_state : n_state + 7] = self._rate
+        half[n_state + 7 :] = self._tau_max
+        self._centre, self._half = centre, half
+        self._g = np.zeros(n)
+        self._g_state = self._g[:n_state]
+        self._g_delta, self._g_tau = self._g[n_state : n_state + 7], self._g[n_state + 7 :]
+        self._margin = np.zeros(n + 3)
+        self._margin_g, self._margin_norms = self._margin[:n], self._margin[n:]
+        start = RobotState.span("twist", "wrench_ext_O").start
+        self._speed = slice(start, start + 9)  # v, ω and the force of wrench_ext_O
+        self._squares = np.zeros(9)
+        self._norm_starts = np.array([0, 3, 6])
+        f2 = _UNLIMITED if self._f2 is None else self._f2
+        self._norm_limits = np.array([self._v2, self._w2, f2])
+
+    def _within_limits(self, state: RobotState, tau: FloatArray) -> bool:
+        """The common path of :meth:`check`: ~12 vector operations that decide whether nothing
+        stops, clips or is non-finite this tick (``False`` sends the tick to the full checks)."""
+        g, buf = self._g, state.packed
+        buf.take(self._gather, out=self._g_state)
+        np.subtract(tau, self._prev, out=self._g_delta)
+        self._g_tau[:] = tau
+        np.subtract(g, self._centre, out=g)
+        np.abs(g, out=g)
+        np.subtract(g, self._half, out=self._margin_g)
+        v = buf[self._speed]
+        np.multiply(v, v, out=self._squares)
+        np.add.reduceat(self._squares, self._norm_starts, out=self._margin_norms)
+        self._margin_norms -= self._norm_limits
+        return bool(np.maximum.reduce(self._margin) <= 0.0)
 
     def _stop_reason(self, state: RobotState, tau: FloatArray) -> StopReason | None:
         if not state.is_finite():
