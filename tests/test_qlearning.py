@@ -20,6 +20,7 @@ from tactile_skills.learning.graph_world import (
 from tactile_skills.learning.qlearning import (
     EpisodeRecord,
     GraphEnvironment,
+    Outcome,
     QLearner,
     QLearningConfig,
     episodes_to_converge,
@@ -169,3 +170,41 @@ def test_config_validation() -> None:
         QLearningConfig(epsilon=1.5)
     with pytest.raises(ValueError, match="start and a goal"):
         GraphEnvironment(TaskGraph())
+
+
+class Chain:
+    """start 0 → 1 → 2 (goal), with a dead-end detour 1 → 3 → 1: a minimal graph environment."""
+
+    start = 0
+
+    def reset(self) -> int:
+        return 0
+
+    def actions(self, node: int) -> list[tuple[int, int, int]]:
+        return {0: [(0, 1, 0)], 1: [(1, 2, 0), (1, 3, 0)], 3: [(3, 1, 0)]}.get(node, [])
+
+    def step(self, action: tuple[int, int, int]) -> Outcome:
+        return Outcome(action[1], 0.1, 1.0)
+
+    def is_goal(self, node: int) -> bool:
+        return node == 2
+
+
+@pytest.mark.parametrize("traces", ["watkins", "naive"])
+def test_naive_traces_credit_the_steps_before_an_exploratory_action(traces: str) -> None:
+    """The detour is valued above the goal edge, so taking the goal edge (ε = 1, a random
+    choice) is exploratory: Watkins's traces are cut there and the first transition learns only
+    its one-step target; naive Q(λ) also passes it the goal's reward, discounted by γλ."""
+    def learner(seed: int) -> QLearner:
+        out = QLearner(QLearningConfig(epsilon=1.0, trace_decay=0.9, traces=traces), seed=seed)
+        out.q[(1,)] = {(1, 3, 0): 1.0}
+        return out
+
+    seed = next(s for s in range(100) if learner(s).episode(Chain())[0] == 2)
+    q = learner(seed)
+    steps, _, _, reached = q.episode(Chain())
+    assert reached and steps == 2
+    one_step = 0.9 * 0.92 * 1.0  # α γ max Q(1, ·)
+    goal_share = 0.9 * (20.0 / 2) * 0.92 * 0.9  # α r γλ
+    expected = one_step + (goal_share if traces == "naive" else 0.0)
+    assert q.value((0,), (0, 1, 0)) == pytest.approx(expected)

@@ -13,8 +13,9 @@ import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
+from tactile_skills.config import Config, validate
 from tactile_skills.errors import ConfigError
 from tactile_skills.log.recorder import Recording
 from tactile_skills.log.report import Comparison
@@ -22,6 +23,7 @@ from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.sim.video import VideoRecorder
 
 Progress = Callable[[str, float], None]
+M = TypeVar("M", bound=Config)
 
 
 def _no_progress(message: str, fraction: float) -> None:
@@ -65,6 +67,22 @@ class ExperimentContext:
 
     def option(self, key: str, default: str) -> str:
         return self.options.get(key, default)
+
+    def float_option(self, key: str, default: float) -> float:
+        """The option ``key`` as a number, or a one-line :class:`ConfigError` naming it."""
+        text = self.options.get(key)
+        if text is None:
+            return default
+        try:
+            return float(text)
+        except ValueError:
+            raise ConfigError(f"--set {key}={text}: {key} must be a number") from None
+
+    def config_options(self, model: type[M], base: M, keys: tuple[str, ...]) -> M:
+        """``base`` with the options among ``keys`` validated into it (one-line
+        :class:`ConfigError` on a bad value)."""
+        given = {k: self.options[k] for k in keys if k in self.options}
+        return validate(model, {**base.model_dump(), **given}, "--set")
 
 
 @dataclass

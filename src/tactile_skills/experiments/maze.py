@@ -342,7 +342,7 @@ def learning_figure(ctx: ExperimentContext, runs: list[Learning], optimal: int, 
 def maze_options(ctx: ExperimentContext, default_layout: str) -> tuple[str, float]:
     layout = ctx.option("layout", default_layout)
     try:
-        cell = float(ctx.option("cell", "0.05"))
+        cell = ctx.float_option("cell", 0.05)
     except ValueError:
         raise ConfigError(f"--set cell must be a number of metres, got {ctx.option('cell', '')!r}") from None
     if not 2 * TIP_RADIUS + CORRIDOR_PLAY < cell <= 0.2:

@@ -280,6 +280,11 @@ DOOR_DISCOVERY = DiscoveryConfig(path_tolerance=0.005, node_tolerance=0.02, min_
 #: The figures above were measured before the cam re-armed half-way down (sim/door.py); with the
 #: repeatable cam, quick runs (40 episodes) converge in 1/20 seeds (κ = 1, α = 0.9), 5/20 (κ = 1,
 #: α = 0.1), 19/20 (κ = 2, α = 0.1) and the full run (κ = 3) in 20/20 after 15.7 ± 11.8 episodes.
+#: Neither the traces nor less exploration rescue κ = 1 (quick runs, converged seeds of 20):
+#: naive Q(λ) (``--set traces=naive``, λ = 0.9) 3/20 (α = 0.9), 2/20 (α = 0.3), 2/20 (α = 0.1);
+#: ε = 0.2 10/20 (α = 0.9), 12/20 after 8.3 ± 8.7 (α = 0.1); ε = 0.5 4/20 (α = 0.9), 14/20 after
+#: 13.3 ± 12.7 (α = 0.1). Less exploration speeds up κ = 3 but converges in fewer seeds: α = 0.1,
+#: ε = 0.5 17/20 after 8.1 ± 4.8; ε = 0.2 12/20 after 9.2 ± 3.8.
 DOOR_Q = QLearningConfig(kappa=3, alpha=0.1, trace_decay=0.9)
 
 
@@ -384,9 +389,7 @@ def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     graph's shortest path and each seed's final learned policy are executed on a locked and an
     unlocked door and graded on the hinge angle (> 20°)."""
     episodes = 40 if ctx.quick else 60
-    config = QLearningConfig(kappa=int(ctx.option("kappa", str(DOOR_Q.kappa))),
-                             alpha=float(ctx.option("alpha", str(DOOR_Q.alpha))),
-                             trace_decay=float(ctx.option("trace_decay", str(DOOR_Q.trace_decay))))
+    config = ctx.config_options(QLearningConfig, DOOR_Q, ("kappa", "alpha", "epsilon", "trace_decay", "traces"))
     ctx.progress("discovering the door's graph", 0.05)
     rig = door_rig(locked=True)
     found = discover(rig.explorer, DOOR_DIRECTIONS, [(0.0,) * 6], DOOR_DISCOVERY)

@@ -356,10 +356,6 @@ def _summary(run: Run) -> dict[str, Any]:
             "primitives": [(round(t, 3), p) for t, p in res.sequence.visits] if res else []}
 
 
-def _option_float(ctx: ExperimentContext, key: str, default: float) -> float:
-    return float(ctx.option(key, str(default)))
-
-
 def _width(ctx: ExperimentContext) -> float | None:
     value = ctx.option("h", "")
     return float(value) if value else None
@@ -380,7 +376,7 @@ def polishing_teach_free(ctx: ExperimentContext) -> ExperimentOutput:
     release against the person's last frequency, the frequency of the robot's motion, and the
     energy bound."""
     quick = ctx.quick
-    s_max = _option_float(ctx, "s_max", 14.0 * S_MAX_SCALE)
+    s_max = ctx.float_option("s_max", 14.0 * S_MAX_SCALE)
     gate = ctx.option("afo_gate", "coupling")
     Omega0, slow, fast = TWO_PI * 0.4, TWO_PI * 0.25, TWO_PI * 0.5
     t_grab, ramp = 8.0, 3.0
@@ -394,7 +390,7 @@ def polishing_teach_free(ctx: ExperimentContext) -> ExperimentOutput:
     dmp = _circle(FREE_CENTER, FREE_RADIUS, Omega0, _width(ctx))
     p2_time = t_release + t_after - 3.0
     config = PolishingConfig(contact=False, duration=p2_time, stiffness=FREE_STIFFNESS, afo_gate=gate,
-                             afo_coupling=_option_float(ctx, "afo_coupling", 50.0))
+                             afo_coupling=ctx.float_option("afo_coupling", 50.0))
     skill = PolishingSkill(dmp, Omega0, FREE_HEIGHT, controller, config)
     ctx.progress("free-motion teaching", 0.1)
     hand = _person(robot, person, "hand", "flange", t_grab, t_release)
@@ -479,7 +475,7 @@ def polishing_teach_contact(ctx: ExperimentContext) -> ExperimentOutput:
     the robot polishes after the release and the person's path, relative to that path's size; the
     frequency; the energy bound; that contact was kept (ρ_frc = 1) while polishing."""
     quick = ctx.quick
-    s_max = _option_float(ctx, "s_max", 2.0 * S_MAX_SCALE)
+    s_max = ctx.float_option("s_max", 2.0 * S_MAX_SCALE)
     Omega0, taught = TWO_PI * 0.3, TWO_PI * 0.45
     a, b = 0.08, 0.035
     t_grab = 12.0
@@ -607,7 +603,7 @@ def contact_loss(ctx: ExperimentContext) -> ExperimentOutput:
     per-tick step of the applied force f_frc,z, and that P2 and contact (5 N ± 1 N, truth, 0.5 s
     mean) returned after every drop."""
     quick = ctx.quick
-    s_max = _option_float(ctx, "s_max", 2.0 * S_MAX_SCALE)
+    s_max = ctx.float_option("s_max", 2.0 * S_MAX_SCALE)
     drop, drop_time, rise_time = 0.015, 0.3, 1.0
     drops = [10.0] if quick else [10.0, 24.0]
     legs = [leg for t0 in drops for leg in ((t0, -drop, drop_time), (t0 + 8.0, drop, rise_time))]

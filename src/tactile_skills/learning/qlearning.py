@@ -37,7 +37,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Literal, Protocol
 
 import networkx as nx
 import numpy as np
@@ -116,8 +116,10 @@ class QLearningConfig(Config):
             long exploratory episode, below values bootstrapped from earlier ones, and the
             greedy policy can turn into a loop until they decay).
         kappa: previous nodes ``κ`` in a state (seed A.3 eq. (10); 1 for the locked door).
-        trace_decay: ``λ`` of Watkins's Q(λ); None for one-step Q-learning. Not given in the
-            seed.
+        trace_decay: ``λ`` of Q(λ); None for one-step Q-learning. Not given in the seed.
+        traces: ``watkins`` cuts the traces after an exploratory action (off-policy Q(λ));
+            ``naive`` keeps decaying them (Sutton & Barto's naive Q(λ), the seed's reference
+            [41]: every transition of the episode shares in the returns that follow it).
         max_steps: an episode that has not reached the goal after this many transitions ends.
     """
 
@@ -128,6 +130,7 @@ class QLearningConfig(Config):
     reward_over_steps: bool = True
     kappa: int = Field(0, ge=0)
     trace_decay: float | None = Field(None, ge=0.0, le=1.0)
+    traces: Literal["watkins", "naive"] = "watkins"
     max_steps: int = Field(300, ge=1)
 
 
@@ -227,7 +230,7 @@ class QLearner:
                 traces[(state, action)] = 1.0
                 for (s, a), e in traces.items():
                     self._update(s, a, delta, e)
-                if nxt_greedy:
+                if nxt_greedy or cfg.traces == "naive":
                     decay = cfg.gamma * cfg.trace_decay
                     traces = {sa: e * decay for sa, e in traces.items()}
                 else:
