@@ -398,7 +398,7 @@ class FrankaRobot:
         return self.state
 
     def _fill(self, s: Any) -> None:
-        """Map one libfranka state into :attr:`state`: two ``struct`` packs of the state's and
+        """Map one libfranka state into :attr:`state`: three ``struct`` packs of the state's and
         the model's lists straight into float buffers, one permutation (column-major → C order)
         into the views ``R``, ``J``, ``M``, ``coriolis``, and the derived terms."""
         st = self.state
