@@ -99,7 +99,9 @@ _JOINTS_PACK = struct.Struct(f"{3 * N_JOINTS}d")
 _JOINTS_OFFSET = 8 * RobotState.span("q", "dq", "tau_ext").start
 _WRENCH_PACK = struct.Struct("12d")
 _WRENCH_OFFSET = 8 * RobotState.span("wrench_ext_O", "wrench_ext_tcp").start
-_MODEL_PACK = struct.Struct(f"{16 + 42 + 49 + N_JOINTS}d")
+#: Offsets of O_T_EE, the Jacobian, M and Coriolis in the raw buffer (libfranka's order).
+_RAW_T, _RAW_J, _RAW_M, _RAW_C, _RAW_END = np.cumsum([0, 16, 6 * N_JOINTS, N_JOINTS**2, N_JOINTS])
+_MODEL_PACK = struct.Struct(f"{_RAW_END}d")
 
 
 def _col_major_order(rows: int, cols: int, start: int) -> npt.NDArray[np.intp]:
@@ -109,13 +111,15 @@ def _col_major_order(rows: int, cols: int, start: int) -> npt.NDArray[np.intp]:
 
 #: raw → [R (9), J (42), M (49), coriolis (7)] in C order: R is O_T_EE's upper-left block.
 _MODEL_ORDER = np.concatenate([
-    _col_major_order(4, 4, 0).reshape(4, 4)[:3, :3].reshape(-1),
-    _col_major_order(6, N_JOINTS, 16),
-    _col_major_order(N_JOINTS, N_JOINTS, 58),
-    np.arange(107, 114),
+    _col_major_order(4, 4, _RAW_T).reshape(4, 4)[:3, :3].reshape(-1),
+    _col_major_order(6, N_JOINTS, _RAW_J),
+    _col_major_order(N_JOINTS, N_JOINTS, _RAW_M),
+    np.arange(_RAW_C, _RAW_END),
 ])
+#: Offsets of R, J, M and coriolis in the permuted buffer behind the state's views.
+_DYN_R, _DYN_J, _DYN_M, _DYN_C = np.cumsum([0, 9, 6 * N_JOINTS, N_JOINTS**2])
 #: raw → p: O_T_EE's translation column.
-_POSITION_ORDER = np.array([12, 13, 14])
+_POSITION_ORDER = _RAW_T + np.array([12, 13, 14])
 
 
 class CollisionThresholds(Config):
@@ -326,10 +330,11 @@ class FrankaRobot:
         self.success_rate = 0.0
         self.min_success_rate = 1.0
         st = self.state
-        self._raw = np.zeros(_MODEL_PACK.size // 8)
-        self._dyn = np.zeros(len(_MODEL_ORDER))
-        st.R, st.J = self._dyn[:9].reshape(3, 3), self._dyn[9:51].reshape(6, N_JOINTS)
-        st.M, st.coriolis = self._dyn[51:100].reshape(N_JOINTS, N_JOINTS), self._dyn[100:]
+        self._raw = np.zeros(_RAW_END)
+        dyn = self._dyn = np.zeros(len(_MODEL_ORDER))
+        st.R, st.J = dyn[_DYN_R:_DYN_J].reshape(3, 3), dyn[_DYN_J:_DYN_M].reshape(6, N_JOINTS)
+        st.M, st.coriolis = dyn[_DYN_M:_DYN_C].reshape(N_JOINTS, N_JOINTS), dyn[_DYN_C:]
+        self._R_flat = dyn[_DYN_R:_DYN_J]
         st.M_inv_JT = np.zeros((N_JOINTS, 6), order="F")
         self._A = np.zeros((6, 6))
         self._wrenches = st.packed[RobotState.span("wrench_ext_O", "wrench_ext_tcp")]
@@ -414,7 +419,7 @@ class FrankaRobot:
         _MODEL_PACK.pack_into(self._raw_bytes, 0, *s.O_T_EE, *m.zero_jacobian(s), *m.mass(s), *m.coriolis(s))
         self._raw.take(_MODEL_ORDER, out=self._dyn)
         self._raw.take(_POSITION_ORDER, out=st.p)
-        mujoco.mju_mat2Quat(st.quat, self._dyn[:9])
+        mujoco.mju_mat2Quat(st.quat, self._R_flat)
         np.dot(st.J, st.dq, out=st.twist)
         mass_inverse_jacobian_into(st.M_inv_JT, st.M, st.J)
         task_space_inertia_into(st.Lambda, st.J, st.M_inv_JT, self._A)
