@@ -35,6 +35,15 @@ from tactile_skills.sim.scene import Scene
 
 _GRAVITY = np.array([0.0, 0.0, -9.81])
 
+#: MuJoCo's warnings for a state it found NaN, inf or huge and reset. Which one fires depends on
+#: the version and integrator: with ``implicitfast``, MuJoCo 4.0 flags the acceleration in
+#: ``mj_step2`` while 4.1 integrates it and flags the position in the next ``mj_step1``.
+_INSTABILITY_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
+
 
 class Mechanism(Protocol):
     """A sim-side process stepped with the physics (never seen by skills)."""
@@ -120,7 +129,7 @@ class MujocoRobot:
         mujoco.mj_forward(m, d)
         self.fault = None
         self.fault_detail = ""
-        self._bad_qacc = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+        self._instabilities = self._instability_count()
         self._tau_true[:] = 0.0
         self._tau_sensor.reset()
         self._tau_sensor.update(self._tau_true)
@@ -178,12 +187,8 @@ class MujocoRobot:
         self.state.tau_cmd[:] = tau
         for mech in self.mechanisms:
             mech.before_step(m, d)
+        t_step = d.time
         mujoco.mj_step2(m, d)
-        bad = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
-        if bad != self._bad_qacc:  # MuJoCo found NaN/inf accelerations and reset the state
-            self._bad_qacc = bad
-            self.fault = "simulation_unstable"
-            self.fault_detail = f"MuJoCo reported NaN/inf accelerations at t = {d.time:.3f} s and reset the state"
         # External joint torque the physics produced this step: contacts and constraints,
         # qfrc_applied and xfrc_applied (qfrc_smooth - passive - actuator + bias = applied + xfrc).
         # The sensor models (the robot's own estimation electronics) run here, on the robot side.
@@ -200,6 +205,19 @@ class MujocoRobot:
         for mech in self.mechanisms:
             mech.after_step(m, d)
         mujoco.mj_step1(m, d)
+        bad = self._instability_count()
+        if bad != self._instabilities:  # MuJoCo found a NaN/inf state in mj_step2 or mj_step1 and reset it
+            self._instabilities = bad
+            self.fault = "simulation_unstable"
+            self.fault_detail = (
+                f"MuJoCo reported a NaN/inf acceleration, velocity or position in the step from t = {t_step:.3f} s "
+                "and reset the state"
+            )
+
+    def _instability_count(self) -> int:
+        """How often MuJoCo has reset an unstable state since ``mj_resetData`` (all versions)."""
+        warning = self.data.warning
+        return sum(int(warning[w].number) for w in _INSTABILITY_WARNINGS)
 
     def close(self) -> None:
         """Nothing to release in simulation; the arm keeps its last torque until reset."""
