@@ -58,10 +58,12 @@ def test_packaged_scene_builds_with_its_fixtures_and_sensor() -> None:
     assert scene.payload_mass > 0.7  # hand + fingers + probe
 
 
-def test_empty_file_is_the_default_scene(tmp_path: Path) -> None:
-    scene = Scene.from_yaml(write(tmp_path, ""))
+def test_an_empty_mapping_is_the_default_scene_and_an_empty_file_is_refused(tmp_path: Path) -> None:
+    scene = Scene.from_yaml(write(tmp_path, "{}"))
     assert scene.config.fixtures == ()
     assert scene.config.robot.tool is None
+    with pytest.raises(ConfigError, match=r"the file is empty; pass the path of an existing YAML file$"):
+        Scene.from_yaml(write(tmp_path, "\n# nothing here\n"))
 
 
 def test_free_box_has_a_joint(tmp_path: Path) -> None:

@@ -9,14 +9,16 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, NoReturn
 
 import typer
+from pydantic import ValidationError
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from tactile_skills.cli_support import console, fail
+from tactile_skills.cli_support import console, fail, output_file
+from tactile_skills.config import describe_validation_error
 from tactile_skills.errors import TactileError
 from tactile_skills.skill_cli import app as skill_app
 from tactile_skills.store.cli import app as memory_app
@@ -116,7 +118,7 @@ def plot(
             raise TactileError("--signals is empty; name at least one, e.g. --signals state.p[2] (see --list)")
         for n in names:
             recording.signal(n)
-        target = out or log.with_suffix(".png")
+        target = output_file(out or log.with_suffix(".png"), "--out")
         plot_signals(recording, names, target, title=log.name)
         console.print(f"wrote {target}", highlight=False)
     except TactileError as err:
@@ -145,11 +147,15 @@ def bench(
 
 @scene_app.command("check")
 def scene_check(path: Annotated[Path, typer.Argument(help="a scene YAML file")]) -> None:
-    """Validate a scene file and compile it; print what it contains."""
+    """Validate a scene file and compile it, check that the arm reaches its fixtures' task
+    points (maze cells, device tool poses); print what it contains."""
+    from tactile_skills.experiments.levering import device_task_points
+    from tactile_skills.sim.reach import check_scene
     from tactile_skills.sim.scene import Scene
 
     try:
         scene = Scene.from_yaml(path)
+        check_scene(scene, device_task_points)
     except TactileError as err:
         fail(err)
         return
@@ -169,12 +175,35 @@ def scene_schema() -> None:
 
 
 def main() -> None:
-    """Console entry point."""
+    """Console entry point: every user error is one ``error:`` line and exit status 2.
+
+    Click's usage errors (unknown command or option, a value of the wrong type or range) would
+    print a usage block and a framed message; here they become the same one line as every other
+    user error. Input errors that escape a command's own handler (a file the OS refuses, a
+    value a library rejects while validating input) are named the same way; anything else is a
+    bug and keeps its traceback.
+    """
     try:
-        app()
+        code = app(standalone_mode=False)
+    except typer.Abort:
+        _error("interrupted")
+    except typer.TyperException as err:  # click's usage errors, as typer vendors them
+        format_message = getattr(err, "format_message", None)
+        context = getattr(err, "ctx", None)
+        where = f" (see: {context.command_path} --help)" if context is not None else ""
+        _error(f"{format_message() if format_message else err}{where}")
     except TactileError as err:  # raised outside a command's own handler
-        console.print(f"[red]error:[/red] {err}", highlight=False, soft_wrap=True)
-        sys.exit(2)
+        _error(str(err))
+    except ValidationError as err:
+        _error(describe_validation_error(err, err.title))
+    except OSError as err:
+        _error(f"{err.filename or 'a file'}: {err.strerror or err}")
+    sys.exit(code if isinstance(code, int) else 0)
+
+
+def _error(message: str) -> NoReturn:
+    console.print(f"[red]error:[/red] {' '.join(message.split())}", highlight=False, soft_wrap=True)
+    sys.exit(2)
 
 
 if __name__ == "__main__":

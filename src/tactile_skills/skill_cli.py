@@ -18,7 +18,7 @@ import numpy as np
 import typer
 
 from tactile_skills import loop
-from tactile_skills.cli_support import fail
+from tactile_skills.cli_support import fail, output_file
 from tactile_skills.config import read_yaml, validate
 from tactile_skills.control.base import Controller
 from tactile_skills.control.impedance import CartesianImpedance
@@ -62,7 +62,7 @@ def open_robot(spec: str, robot_config: Path | None, scene: Path | None) -> Iter
                           "and tcp_speed_limit (see docs/franka.md)")
     from tactile_skills.robot.franka import FrankaConfig, FrankaRobot
 
-    data = read_yaml(robot_config) or {}
+    data = read_yaml(robot_config, "a FrankaConfig YAML file")
     if not isinstance(data, dict):
         raise ConfigError(f"{robot_config}: expected a mapping of FrankaConfig fields")
     config = validate(FrankaConfig, {**data, "host": host}, str(robot_config))
@@ -94,6 +94,8 @@ class MoveBy:
 def _run(spec: str, robot_config: Path | None, scene: Path | None, log: Path | None, skill: Skill[Any],
          controller: Controller, max_duration: float) -> None:
     try:
+        if log is not None:
+            output_file(log, "--log")
         with open_robot(spec, robot_config, scene) as (robot, safety):
             result = loop.run(robot, skill, controller, max_duration=max_duration, safety=safety,
                               metadata={"robot": spec, "skill": skill.name})

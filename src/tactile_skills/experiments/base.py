@@ -10,7 +10,8 @@ may read simulator ground truth to grade outcomes; the skills they run may not.
 from __future__ import annotations
 
 import inspect
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -49,6 +50,14 @@ class ExperimentContext:
     video: VideoRecorder | None = None
     progress: Progress = _no_progress
     options: dict[str, str] = field(default_factory=dict)
+    #: The option keys the experiment declared (``None``: not checked, for tests of helpers).
+    declared: frozenset[str] | None = None
+
+    def _given(self, key: str) -> str | None:
+        """The value given for ``key``; reading a key the experiment did not declare is a bug."""
+        if self.declared is not None and key not in self.declared:
+            raise KeyError(f"the experiment reads --set {key} but does not declare it in @experiment(options=...)")
+        return self.options.get(key)
 
     def path(self, name: str) -> Path:
         """A path inside the output folder (parent folders created)."""
@@ -65,23 +74,32 @@ class ExperimentContext:
         if self.video is not None:
             self.video.attach(robot)
 
+    def has_option(self, key: str) -> bool:
+        """Whether ``--set key=…`` was given."""
+        return self._given(key) is not None
+
     def option(self, key: str, default: str) -> str:
-        return self.options.get(key, default)
+        """The option ``key`` as given, else ``default``."""
+        text = self._given(key)
+        return default if text is None else text
 
     def float_option(self, key: str, default: float) -> float:
-        """The option ``key`` as a number, or a one-line :class:`ConfigError` naming it."""
-        text = self.options.get(key)
+        """The option ``key`` as a finite number, or a one-line :class:`ConfigError` naming it."""
+        text = self._given(key)
         if text is None:
             return default
         try:
-            return float(text)
+            value = float(text)
         except ValueError:
             raise ConfigError(f"--set {key}={text}: {key} must be a number") from None
+        if not math.isfinite(value):
+            raise ConfigError(f"--set {key}={text}: {key} must be a finite number")
+        return value
 
     def config_options(self, model: type[M], base: M, keys: tuple[str, ...]) -> M:
         """``base`` with the options among ``keys`` validated into it (one-line
         :class:`ConfigError` on a bad value)."""
-        given = {k: self.options[k] for k in keys if k in self.options}
+        given = {k: v for k in keys if (v := self._given(k)) is not None}
         return validate(model, {**base.model_dump(), **given}, "--set")
 
 
@@ -107,25 +125,42 @@ RunFn = Callable[[ExperimentContext], ExperimentOutput]
 
 @dataclass(frozen=True)
 class Experiment:
-    """A registered experiment."""
+    """A registered experiment.
+
+    Attributes:
+        options: the ``--set`` keys it takes, each with a one-line help text.
+    """
 
     name: str
     title: str
     seed_reference: str
     description: str
     run: RunFn
+    options: Mapping[str, str] = field(default_factory=dict)
+
+    def check_options(self, given: Mapping[str, str]) -> None:
+        """Refuse, in one line, any ``--set`` key this experiment does not take."""
+        unknown = [k for k in given if k not in self.options]
+        if not unknown:
+            return
+        takes = (f"it takes {', '.join(sorted(self.options))}" if self.options
+                 else "it takes no --set options")
+        raise ConfigError(f"--set {unknown[0]}: experiment {self.name!r} has no option {unknown[0]!r}; {takes}")
 
 
 EXPERIMENTS: dict[str, Experiment] = {}
 
 
-def experiment(name: str, title: str, seed_reference: str) -> Callable[[RunFn], RunFn]:
-    """Decorator registering ``run(ctx)`` as experiment ``name``; its docstring is the description."""
+def experiment(name: str, title: str, seed_reference: str,
+               options: Mapping[str, str] | None = None) -> Callable[[RunFn], RunFn]:
+    """Decorator registering ``run(ctx)`` as experiment ``name``; its docstring is the description
+    and ``options`` maps each ``--set`` key it reads to a one-line help text."""
 
     def register(fn: RunFn) -> RunFn:
         if name in EXPERIMENTS:
             raise ValueError(f"experiment {name!r} registered twice")
-        EXPERIMENTS[name] = Experiment(name, title, seed_reference, inspect.cleandoc(fn.__doc__ or ""), fn)
+        EXPERIMENTS[name] = Experiment(name, title, seed_reference, inspect.cleandoc(fn.__doc__ or ""), fn,
+                                       dict(options or {}))
         return fn
 
     return register

@@ -51,9 +51,20 @@ from tactile_skills.sim.devices import (
 )
 from tactile_skills.sim.devices.base import DeviceFile, device_file, merge
 from tactile_skills.sim.devices.generator import generate_exemplars
+from tactile_skills.sim.fixtures import Fixture
+from tactile_skills.sim.reach import Reach, TaskPoint
 from tactile_skills.sim.scene import Scene, SceneConfig
-from tactile_skills.skills.levering import LeverConfig, Levering, LeverPrior, LeverResult, LeverTarget, recall, remember
-from tactile_skills.skills.lid import LidOpening, LidResult, LidTarget
+from tactile_skills.skills.levering import (
+    LeverConfig,
+    Levering,
+    LeverPrior,
+    LeverResult,
+    LeverTarget,
+    ObjectFrame,
+    recall,
+    remember,
+)
+from tactile_skills.skills.lid import LidConfig, LidOpening, LidResult, LidTarget
 from tactile_skills.skills.rocking import Rocking, RockResult, RockTarget
 from tactile_skills.store.memory import open_memory
 
@@ -61,6 +72,9 @@ TABLE = {"type": "table", "name": "table", "pos": [0.55, 0.0, 0.0], "size": [0.6
 TABLE_TOP = 0.04
 DEVICE = "dev"
 HCA_TYPES = ("hca_a", "hca_b", "hca_c")
+#: The tools of the levering runs and of the lid and rocking runs.
+LEVER_TOOL: dict[str, Any] = {"type": "lever_blade"}
+PEG_TOOL: dict[str, Any] = {"type": "peg"}
 #: Rise of the PCB's gap-side edge that, with the gap-side latches gone, counts as levered (m).
 LIFT_MIN = 0.0005
 #: Robot time after which a levering run is cut off (s).
@@ -103,6 +117,40 @@ def workcell(fixture: DeviceFixture, tool: dict[str, Any], seed: int) -> tuple[M
     config = SceneConfig.model_validate({"robot": {"tool": tool}, "fixtures": [TABLE, fixture]})
     robot = MujocoRobot(Scene.from_config(config), seed=seed)
     return robot, fixture.attach(robot)
+
+
+def device_task_points(fixture: Fixture, reach: Reach) -> list[TaskPoint]:
+    """Where the skill of a device puts its tool tip, held as that skill holds it — the grip of
+    :meth:`~tactile_skills.skills.levering.ObjectFrame.grip` nearer the start posture's
+    (``reach.start_quat``) — at the fixture's placed pose (m, in ``O``): an HCA's gap (levering,
+    blade straight down), a socket lid's tab (lid opening, peg ``LidConfig.tilt_deg`` below the
+    horizontal), a smoke detector's battery flanks at its axis (rocking, peg straight down);
+    nothing for other fixtures."""
+    frame = ObjectFrame(Pose(np.asarray(fixture.pos, dtype=float), np.asarray(fixture.quat)))
+    start = reach.start_quat
+    if isinstance(fixture, Hca):
+        return [TaskPoint.of("the gap", frame.point(fixture.gap_centre), [frame.grip(start)],
+                             "blade straight down the gap")]
+    if isinstance(fixture, SocketLid):
+        tilt = LidConfig().tilt_deg
+        quat = frame.grip(start, math.pi / 2 - math.radians(tilt))
+        return [TaskPoint.of("the tab", frame.point(fixture.tab_point), [quat], f"peg {tilt:g}° below the horizontal")]
+    if isinstance(fixture, SmokeDetector):
+        centre, r = np.asarray(fixture.battery_centre), fixture.battery_diameter / 2
+        return [TaskPoint.of(f"the battery's {side} flank", frame.point(centre + np.array([sign * r, 0.0, 0.0])),
+                             [frame.grip(start)], "peg pointing down")
+                for sign, side in ((-1.0, "−x"), (1.0, "+x"))]
+    return []
+
+
+def check_device_reach(devices: Sequence[tuple[str, DeviceFixture]], tool: dict[str, Any]) -> None:
+    """Refuse, before any run, devices whose task points (:func:`device_task_points`) the robot
+    holding ``tool`` cannot reach: a one-line :class:`ConfigError` naming the device, its placed
+    pose and the first point out of reach."""
+    reach = Reach(Scene.from_config(SceneConfig.model_validate({"robot": {"tool": tool}})))
+    for label, fx in devices:
+        where = ", ".join(f"{v:.3f}" for v in fx.pos)
+        reach.require(device_task_points(fx, reach), f"{label} ({fx.kind} at ({where}) m, yaw {fx.euler_deg[2]:.0f}°)")
 
 
 def mean_std(values: Sequence[float]) -> dict[str, float | None]:
@@ -204,7 +252,7 @@ def run_lever_trial(trial: LeverTrial, film: Callable[[MujocoRobot], None] | Non
     """Run and grade one levering run (module level so runs can go to worker processes);
     ``film`` gets the robot before the run (``ExperimentContext.film``)."""
     rng = np.random.default_rng(trial.seed)
-    robot, device = workcell(trial.fixture, {"type": "lever_blade"}, trial.seed)
+    robot, device = workcell(trial.fixture, LEVER_TOOL, trial.seed)
     assert isinstance(device, HcaDevice)
     if film is not None:
         film(robot)
@@ -352,6 +400,10 @@ def _int_option(ctx: ExperimentContext, key: str, default: int) -> int:
     return value
 
 
+#: Help text of the ``--set noise=`` option shared by the device experiments.
+NOISE_HELP = "vision pose error in mm (and degrees), 1 σ; default 0.2"
+
+
 def _noise_option(ctx: ExperimentContext) -> VisionNoise:
     raw = ctx.option("noise", "0.2")
     try:
@@ -364,8 +416,8 @@ def _noise_option(ctx: ExperimentContext) -> VisionNoise:
 
 def _devices(ctx: ExperimentContext) -> dict[str, list[tuple[str, Hca]]]:
     """The devices to lever, per type: a user's file, or packaged and randomised exemplars."""
-    if "device" in ctx.options:
-        devices = _user_devices(ctx.options["device"])
+    if ctx.has_option("device"):
+        devices = _user_devices(ctx.option("device", ""))
         return {devices[0].device_type: [(f"{d.device_type}#{i + 1}", d) for i, d in enumerate(devices)]}
     count = _int_option(ctx, "count", 1 if ctx.quick else 34)
     types = [t for t in ctx.option("types", ",".join(HCA_TYPES)).split(",") if t]
@@ -387,6 +439,7 @@ def learn_then_reuse(ctx: ExperimentContext, devices: dict[str, list[tuple[str, 
     ``logs`` the tick logs of each type's first device go to ``logs/``."""
     rng = np.random.default_rng(ctx.seed)
     order = [(kind, label, placed(f, rng)) for kind, items in devices.items() for label, f in items]
+    check_device_reach([(label, f) for _, label, f in order], LEVER_TOOL)
     first = {kind: items[0][0] for kind, items in devices.items()}
 
     def trials(priors: dict[str, LeverPrior], adapted: bool) -> list[LeverTrial]:
@@ -416,7 +469,11 @@ def learn_then_reuse(ctx: ExperimentContext, devices: dict[str, list[tuple[str, 
 
 
 @experiment("levering", "Adaptive levering of PCBs from heat cost allocators, learned then reused",
-            "seed A.7 §2.2–2.4, Fig. 4–5; seed 5.2")
+            "seed A.7 §2.2–2.4, Fig. 4–5; seed 5.2",
+            options={"device": "a device YAML file to lever instead of the packaged types",
+                     "types": "comma-separated HCA types (default: every packaged one)",
+                     "count": "randomised exemplars per type (default 34, --quick 1)",
+                     "noise": NOISE_HELP})
 def levering(ctx: ExperimentContext) -> ExperimentOutput:
     """Every packaged exemplar of the three HCA types and --set count=N randomised exemplars per
     type (default 34; --set types=hca_a,hca_b, --set device=FILE for a user's HCA file) are levered
@@ -509,7 +566,10 @@ def stream_figure(outcomes: Sequence[LeverOutcome], path: Path) -> Path:
 
 
 @experiment("levering-demo", "A stream of heat cost allocators disassembled with one skill memory",
-            "seed A.7 §2.4, Fig. 5c; seed 5.2")
+            "seed A.7 §2.4, Fig. 5c; seed 5.2",
+            options={"count": "devices in the stream (default 30, --quick 9)",
+                     "noise": NOISE_HELP,
+                     "cells": "workcells levering in parallel (default 2)"})
 def levering_demo(ctx: ExperimentContext) -> ExperimentOutput:
     """--set count=N (default 30, quick 9) heat cost allocators of the three types, randomised in
     size, latch strength and wear and shuffled, arrive at the workcell one after another, two
@@ -522,7 +582,9 @@ def levering_demo(ctx: ExperimentContext) -> ExperimentOutput:
     rng = np.random.default_rng(ctx.seed)
     pool = [(f"{kind}~{i}", f) for kind in HCA_TYPES
             for i, f in enumerate(generate_exemplars(kind, math.ceil(count / len(HCA_TYPES)), ctx.seed, name=DEVICE))]
-    stream = [pool[i] for i in rng.permutation(len(pool))[:count]]
+    order = rng.permutation(len(pool))[:count]
+    stream = [(pool[i][0], placed(pool[i][1], rng)) for i in order]
+    check_device_reach(stream, LEVER_TOOL)
     workers = max(1, _int_option(ctx, "cells", 2))
     outcomes: list[LeverOutcome] = []
     with open_memory(ctx.path("memory.sqlite")) as memory:
@@ -532,7 +594,7 @@ def levering_demo(ctx: ExperimentContext) -> ExperimentOutput:
             trials = []
             for i, (label, fixture) in enumerate(stream[start:start + workers], start):
                 assert isinstance(fixture, Hca)
-                trials.append(LeverTrial(placed(fixture, rng), label, recall(memory, fixture.device_type), noise,
+                trials.append(LeverTrial(fixture, label, recall(memory, fixture.device_type), noise,
                                          seed=ctx.seed * 7919 + i,
                                          log=str(ctx.path(f"logs/{i:02d}_{label}.mcap")) if i < 2 else None))
             filmed = [run_lever_trial(trials.pop(0), ctx.film)] if ctx.video is not None and start == 0 else []
@@ -608,7 +670,7 @@ def run_device_trial(trial: DeviceTrial) -> DeviceOutcome:
     both spring contacts gone (``battery_free``)."""
     rng = np.random.default_rng(trial.seed)
     fx = trial.fixture
-    robot, device = workcell(fx, {"type": "peg"}, trial.seed)
+    robot, device = workcell(fx, PEG_TOOL, trial.seed)
     frame = estimate_frame(fx, trial.noise, rng)
     skill: LidOpening | Rocking
     if isinstance(fx, SocketLid) and isinstance(device, SocketLidDevice):
@@ -700,8 +762,10 @@ def device_figure(outcomes: Sequence[DeviceOutcome], columns: tuple[str, ...], t
 
 def _device_experiment(ctx: ExperimentContext, task: str) -> tuple[list[DeviceOutcome], dict[str, Any]]:
     noise = _noise_option(ctx)
+    trials = device_trials(ctx, task, noise)
+    check_device_reach([(t.label, t.fixture) for t in trials], PEG_TOOL)
     ctx.progress(f"{task} runs", 0.1)
-    outcomes = parallel_map(run_device_trial, device_trials(ctx, task, noise))
+    outcomes = parallel_map(run_device_trial, trials)
     metrics = {**device_stats(outcomes), "randomised": device_stats(outcomes, randomised=True),
                "noise": noise.model_dump(), "trials": [o.summary() for o in outcomes]}
     return outcomes, metrics
@@ -715,7 +779,9 @@ def _rate_row(name: str, m: dict[str, Any], seed: str) -> Comparison:
     return Comparison(name, ours, seed, "target ≥ 95 % over 20 randomised exemplars")
 
 
-@experiment("lid", "Opening a car socket's lid by levering with a peg", "seed 5.4, Fig. 6")
+@experiment("lid", "Opening a car socket's lid by levering with a peg", "seed 5.4, Fig. 6",
+            options={"count": "randomised exemplars (default 20, --quick 1)",
+                     "noise": NOISE_HELP})
 def lid(ctx: ExperimentContext) -> ExperimentOutput:
     """The packaged car-socket exemplars and --set count=N (default 20) randomised ones: the peg
     starts without contact, establishes it under force control, stops force control when the
@@ -734,7 +800,9 @@ def lid(ctx: ExperimentContext) -> ExperimentOutput:
     return ExperimentOutput(metrics=metrics, comparisons=comparisons, figures=figures, notes=notes)
 
 
-@experiment("rocking", "Removing a smoke detector's battery by rocking it loose", "seed 5.3, Fig. 5")
+@experiment("rocking", "Removing a smoke detector's battery by rocking it loose", "seed 5.3, Fig. 5",
+            options={"count": "randomised exemplars (default 20, --quick 1)",
+                     "noise": NOISE_HELP})
 def rocking(ctx: ExperimentContext) -> ExperimentOutput:
     """The packaged smoke-detector exemplars and --set count=N (default 20) randomised ones: the
     peg pushes the battery back and forth at its axis' height with impulses growing by 3 N, and

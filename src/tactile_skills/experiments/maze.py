@@ -54,6 +54,7 @@ import networkx as nx
 import numpy as np
 
 from tactile_skills import loop
+from tactile_skills.config import validate
 from tactile_skills.control.csf import CSFConfig, CSFController, CSFPart
 from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.control.reference import Reference
@@ -92,6 +93,7 @@ from tactile_skills.robot.state import RobotState
 from tactile_skills.sim.fixtures import Table
 from tactile_skills.sim.maze import Maze, MazeGate, attach_gate
 from tactile_skills.sim.maze_layout import Cell, MazeLayout, MazeNode
+from tactile_skills.sim.reach import Reach, check_maze, tcp_height_over_floor
 from tactile_skills.sim.scene import RobotConfig, Scene, SceneConfig
 from tactile_skills.sim.tools import ProbeTool
 from tactile_skills.skills.base import SkillRun
@@ -150,8 +152,8 @@ class GuideToStart:
 
 def maze_scene(layout: str, cell: float) -> SceneConfig:
     """The Panda with the stylus and the maze on a table."""
-    maze = Maze(name="maze", layout=layout, cell_size=cell, corridor_width=2 * TIP_RADIUS + CORRIDOR_PLAY,
-                pos=MAZE_POS)
+    maze = validate(Maze, {"name": "maze", "layout": layout, "cell_size": cell,
+                           "corridor_width": 2 * TIP_RADIUS + CORRIDOR_PLAY, "pos": MAZE_POS}, "--set layout")
     w, h = maze.maze_layout().size
     table = Table(name="table", pos=(MAZE_POS[0], MAZE_POS[1], 0.0), size=(w + 0.1, h + 0.1, MAZE_POS[2]))
     tool = ProbeTool(tip_radius=TIP_RADIUS, friction=0.15)
@@ -339,6 +341,11 @@ def learning_figure(ctx: ExperimentContext, runs: list[Learning], optimal: int, 
 # -- experiments ---------------------------------------------------------------------------
 
 
+#: Help texts of the maze experiments' ``--set layout=`` and ``--set cell=`` options.
+LAYOUT_HELP = "a maze layout file (.txt) or a packaged maze's name"
+CELL_HELP = "cell size in metres (default 0.05)"
+
+
 def maze_options(ctx: ExperimentContext, default_layout: str) -> tuple[str, float]:
     layout = ctx.option("layout", default_layout)
     try:
@@ -348,7 +355,19 @@ def maze_options(ctx: ExperimentContext, default_layout: str) -> tuple[str, floa
     if not 2 * TIP_RADIUS + CORRIDOR_PLAY < cell <= 0.2:
         raise ConfigError(f"--set cell={cell}: the cell must be wider than the corridor "
                           f"({2 * TIP_RADIUS + CORRIDOR_PLAY} m) and at most 0.2 m")
+    check_maze_reach(layout, cell)
     return layout, cell
+
+
+def check_maze_reach(layout: str, cell: float) -> None:
+    """Refuse, before any run, a maze whose cells the stylus cannot reach held as at the start
+    (:func:`~tactile_skills.sim.reach.check_maze`: one-line :class:`ConfigError` naming the cells
+    out of reach and the cell size that fits)."""
+    config = maze_scene(layout, cell)
+    maze = config.fixture("maze")
+    assert isinstance(maze, Maze)
+    arm = Scene.from_config(config.model_copy(update={"fixtures": ()}))
+    check_maze(Reach(arm), maze, tcp_height_over_floor(arm))
 
 
 def _explore(ctx: ExperimentContext, layout_name: str, cell: float, kappa: int
@@ -397,7 +416,9 @@ def _discovery_comparisons(m: dict[str, Any]) -> list[Comparison]:
 
 
 @experiment("maze", "Maze learning on physics: CSF discovery, Q-learning, RL baseline",
-            "seed A.3 §3.2–3.4, §4.1, Fig. 5 and Fig. 7 left; Algorithm 1; eq. (1)–(13)")
+            "seed A.3 §3.2–3.4, §4.1, Fig. 5 and Fig. 7 left; Algorithm 1; eq. (1)–(13)",
+            options={"layout": LAYOUT_HELP + " (default seed_maze)", "cell": CELL_HELP,
+                     "sb3": "the Stable-Baselines3 baseline: auto (not with --quick), on or off"})
 def maze_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     """The stylus explores the seed's maze (A.3 Fig. 6) with the CSF controller until the graph is
     complete; Q-learning then finds the optimal sequence of nodes on the discovered graph without
@@ -486,7 +507,9 @@ def maze_experiment(ctx: ExperimentContext) -> ExperimentOutput:
 
 
 @experiment("maze-locked", "Locked maze on physics: the gate opens after the key cell is visited",
-            "seed A.3 §3.1, §3.3.1 eq. (10), §4.1 (second maze), Fig. 7 right, §5")
+            "seed A.3 §3.1, §3.3.1 eq. (10), §4.1 (second maze), Fig. 7 right, §5",
+            options={"layout": LAYOUT_HELP + " with a key K and a gate L (default seed_maze_locked)",
+                     "cell": CELL_HELP})
 def maze_locked_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     """The maze's exit is blocked by a gate that opens only once the stylus has pressed on the key
     cell (a touch sensor in the simulator). Discovery with κ = 1 finds the graph; Q-learning with

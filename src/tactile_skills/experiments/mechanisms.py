@@ -379,7 +379,11 @@ def execute_on_physics(rig: DoorRig, env: PhysicalEnvironment, locked: bool, pla
     return rig.mech.door_angle() >= math.radians(DOOR_GOAL_DEG)
 
 
-@experiment("door", "Learning to open a door with a hook lock, locked or not", "seed A.3 §4.2, Fig. 8-9")
+@experiment("door", "Learning to open a door with a hook lock, locked or not", "seed A.3 §4.2, Fig. 8-9",
+            options={"kappa": "previous nodes κ in a learner's state (default 3)",
+                     "alpha": "learning rate α (default 0.1)", "epsilon": "exploration rate ε (default 0.8)",
+                     "trace_decay": "eligibility trace decay λ (default 0.9)",
+                     "traces": "watkins (default) or naive Q(λ) traces"})
 def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     """The robot holds the lever handle of a door whose hook lock is thrown by lifting the handle
     (a push-push cam); the latch is released by pressing it down. It discovers the door's graph by

@@ -275,6 +275,10 @@ def _trace_figure(results: dict[str, TrialResult], path: Path, title: str) -> Pa
     return save(fig, path)
 
 
+#: Help text of the ``--set strategy=`` option.
+STRATEGY_HELP = "seed (the seed's insertion) or search (touch search, then insertion)"
+
+
 def _strategy(ctx: ExperimentContext, default: str) -> str:
     """The ``--set strategy=`` option: ``seed`` or ``search`` (see :mod:`tactile_skills.skills.insertion`)."""
     value = ctx.option("strategy", default)
@@ -301,7 +305,7 @@ def _verdict(r: TrialResult) -> str:
 
 
 @experiment("peg-in-hole", "Peg-in-hole with four controllers (seed A.2 Experiment 1)",
-            "seed A.2 III-A, Fig. 5, Table I")
+            "seed A.2 III-A, Fig. 5, Table I", options={"strategy": STRATEGY_HELP + "; default seed"})
 def peg_in_hole(ctx: ExperimentContext) -> ExperimentOutput:
     """The four controllers of seed A.2 start 2 mm above the hole with the wiggle feed-forward
     f_ff = [0, −3 cos(2π·3 t), 0, 0, 0, 0] N and a reference descending at 2 mm/s for 25 s, with
@@ -353,7 +357,11 @@ def _max_successful(*groups: dict[str, TrialResult]) -> float:
     return max([0.0, *(float(k) for g in groups for k, r in g.items() if r.success)])
 
 
-@experiment("soft-displacement", "Soft displacement of adaptive UFIC (seed A.2 Experiment 2)", "seed A.2 III-A, Fig. 6")
+@experiment("soft-displacement", "Soft displacement of adaptive UFIC (seed A.2 Experiment 2)", "seed A.2 III-A, Fig. 6",
+            options={"strategy": STRATEGY_HELP + "; default search",
+                     "displacements": "start displacements in mm, comma-separated (default 0,3,9,15)",
+                     "sweep": "displacements in mm of the largest-displacement sweep (default 1,2,3,5,7,12,18,21,25)",
+                     "direction": "direction of the displacement in degrees (default 90)"})
 def soft_displacement(ctx: ExperimentContext) -> ExperimentOutput:
     """The adaptive unified force-impedance controller starts displaced from the hole axis by
     0, 3, 9 and 15 mm (--set displacements=0,3,9,15 in mm, --set direction=<degrees in the xy plane,
@@ -439,7 +447,7 @@ def soft_displacement(ctx: ExperimentContext) -> ExperimentOutput:
 
 
 @experiment("hri-recontact", "A person moves the robot to a second hole (seed A.2 Experiment 3)",
-            "seed A.2 III-A, Fig. 7")
+            "seed A.2 III-A, Fig. 7", options={"strategy": STRATEGY_HELP + "; default seed"})
 def hri_recontact(ctx: ExperimentContext) -> ExperimentOutput:
     """While the adaptive controller inserts into the first hole, a simulated person grabs the tool
     (a 400 N/m spring-damper hand acting through the physics), pulls the peg out, carries it 70 mm

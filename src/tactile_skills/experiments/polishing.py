@@ -356,9 +356,14 @@ def _summary(run: Run) -> dict[str, Any]:
             "primitives": [(round(t, 3), p) for t, p in res.sequence.visits] if res else []}
 
 
+#: Help texts of the polishing experiments' ``--set s_max=`` and ``--set h=`` options.
+S_MAX_HELP = "the energy bound S_max in J (default: the seed's value scaled by 1e-2; see the notes)"
+WIDTH_HELP = "kernel width h of the DMP basis functions (default 2.5 N; --set h=2.5 is the printed value)"
+
+
 def _width(ctx: ExperimentContext) -> float | None:
-    value = ctx.option("h", "")
-    return float(value) if value else None
+    """The ``--set h=`` kernel width, or ``None`` for the default."""
+    return ctx.float_option("h", 0.0) if ctx.has_option("h") else None
 
 
 # --------------------------------------------------------------------------------------------
@@ -366,7 +371,10 @@ def _width(ctx: ExperimentContext) -> float | None:
 
 
 @experiment("polishing-teach-free", "Teaching the speed of a free-motion circle (seed A.1 Experiment I)",
-            "seed A.1 IV-A, V, Fig. 5; eq. (19)-(28)")
+            "seed A.1 IV-A, V, Fig. 5; eq. (19)-(28)",
+            options={"s_max": S_MAX_HELP, "h": WIDTH_HELP,
+                     "afo_gate": "what the AFO gate 1 - ρ_imp acts on: coupling (default) or printed (eq. (24))",
+                     "afo_coupling": "coupling gain of the adaptive frequency oscillator (default 50)"})
 def polishing_teach_free(ctx: ExperimentContext) -> ExperimentOutput:
     """The robot draws a circle (r = 0.1 m, 0.4 Hz) in free motion, autonomously (ρ_imp = 1,
     K_max = 1000 N/m). A person grabs the flange, slows the motion to 0.25 Hz, then speeds it up to
@@ -466,7 +474,7 @@ def _figure_free(path: Path, rec: Recording, person_rate: FloatArray, hand: Floa
 
 
 @experiment("polishing-teach-contact", "Teaching the shape and speed of polishing in contact (seed A.1 Experiment II)",
-            "seed A.1 IV-B, V, Fig. 6; Algorithm 1")
+            "seed A.1 IV-B, V, Fig. 6; Algorithm 1", options={"s_max": S_MAX_HELP, "h": WIDTH_HELP})
 def polishing_teach_contact(ctx: ExperimentContext) -> ExperimentOutput:
     """The robot runs Algorithm 1 on a table: P1 finds the surface, P2 polishes a circle
     (r = 0.05 m, 0.3 Hz) pressing f_d = 5 N. A person grabs the tool and guides it along an
@@ -593,7 +601,7 @@ def _figure_contact(path: Path, rec: Recording, hand: FloatArray, s_max: float, 
 
 
 @experiment("contact-loss", "Contact loss and restoration while polishing (seed A.1 Experiment III)",
-            "seed A.1 IV-C, V, Fig. 7; eq. (9)")
+            "seed A.1 IV-C, V, Fig. 7; eq. (9)", options={"s_max": S_MAX_HELP, "h": WIDTH_HELP})
 def contact_loss(ctx: ExperimentContext) -> ExperimentOutput:
     """The robot polishes a plate (f_d = 5 N, nobody interacts). The plate drops away by 15 mm
     within 0.3 s: the tool falls below its reference, force shaping ρ_frc (A.1 eq. (9),

@@ -26,7 +26,8 @@ SETTLE = 1.0
 
 
 @experiment("press-box", "Press a box with 10 N under Cartesian impedance control",
-            "seed A.2 eq. (3), A.7 eq. (7)-(9) (impedance law); foundation demo")
+            "seed A.2 eq. (3), A.7 eq. (7)-(9) (impedance law); foundation demo",
+            options={"scene": "a scene YAML file to press in (default: the packaged press_box.yaml)"})
 def press_box(ctx: ExperimentContext) -> ExperimentOutput:
     """The arm approaches a box whose height it knows only to ±1 cm, descends until its estimated
     external force exceeds 2 N, then holds the contact pose and adds a 10 N feed-forward force.

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from tactile_skills import __version__
+from tactile_skills.errors import ConfigError
 from tactile_skills.experiments.base import ExperimentContext, Progress, get_experiment
 from tactile_skills.log.report import render_report
 from tactile_skills.sim.video import VideoRecorder
@@ -38,21 +39,46 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+#: Largest ``--seed``: every generator the experiments seed (numpy, MuJoCo noise, workers) takes it.
+MAX_SEED = 2**32 - 1
+
+
+def _staging_folder(out: Path) -> Path:
+    """Make the hidden staging folder beside ``out``, or say in one line why ``out`` cannot be written."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: is a file; name a folder to write the results into")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = out.parent / f".{out.name}.partial-{os.getpid()}"
+        if staging.exists():
+            shutil.rmtree(staging)
+        staging.mkdir()
+    except OSError as err:
+        raise ConfigError(f"--out {out}: cannot make the folder ({err.strerror or err}); "
+                          "name a folder whose parent you can write") from None
+    return staging
+
+
 def run_experiment(name: str, out: str | Path, *, quick: bool = False, seed: int = 0, video: bool = False,
                    options: dict[str, str] | None = None, progress: Progress | None = None) -> Path:
-    """Run experiment ``name`` and write its folder ``out``; return the folder."""
+    """Run experiment ``name`` and write its folder ``out``; return the folder.
+
+    Raises:
+        ConfigError: (one line, before anything runs) an unknown experiment or ``--set`` key, a
+            seed outside ``0 … 2³² − 1``, or an ``out`` that cannot become a folder.
+    """
     exp = get_experiment(name)
+    exp.check_options(options or {})
+    if not 0 <= seed <= MAX_SEED:
+        raise ConfigError(f"--seed {seed}: give a whole number from 0 to {MAX_SEED}")
     out = Path(out).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = out.parent / f".{out.name}.partial-{os.getpid()}"
-    if staging.exists():
-        shutil.rmtree(staging)
-    staging.mkdir()
+    staging = _staging_folder(out)
     recorder = None
     try:
         recorder = VideoRecorder(staging / "video.mp4") if video else None
         ctx = ExperimentContext(out_dir=staging, quick=quick, seed=seed, video=recorder,
-                                options=dict(options or {}), **({"progress": progress} if progress else {}))
+                                options=dict(options or {}), declared=frozenset(exp.options),
+                                **({"progress": progress} if progress else {}))
         output = exp.run(ctx)
         if recorder is not None:
             recorder.close()

@@ -40,6 +40,7 @@ from typing import NoReturn
 import networkx as nx
 import numpy as np
 
+from tactile_skills.config import read_text
 from tactile_skills.errors import ConfigError
 from tactile_skills.geometry.rotations import FloatArray
 
@@ -107,9 +108,7 @@ class MazeLayout:
              origin: tuple[float, float] = (0.0, 0.0)) -> MazeLayout:
         """Read and validate a layout file."""
         p = Path(path)
-        if not p.is_file():
-            raise ConfigError(f"{p}: no such file; pass the path of a maze layout (.txt)")
-        return cls.parse(p.read_text(), cell_size, str(p), origin)
+        return cls.parse(read_text(p, "a maze layout (.txt)"), cell_size, str(p), origin)
 
     @classmethod
     def parse(cls, text: str, cell_size: float = 0.05, source: str = "<string>",

@@ -19,6 +19,7 @@ from rich.console import Console
 from rich.table import Table
 
 from tactile_skills.cli_support import console, fail
+from tactile_skills.config import read_text
 from tactile_skills.errors import TactileError
 from tactile_skills.store.memory import SkillMemory, default_memory_path, open_memory
 
@@ -157,11 +158,10 @@ def forget(
 
 def _read_document(path: Path) -> object:
     """Parse a JSON export document, with one-line errors for a missing or malformed file."""
-    if not path.is_file():
-        raise TactileError(f"{path}: no such file; pass an export written by `tactile memory export`")
+    text = read_text(path, "an export written by `tactile memory export`")
     try:
-        return json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
         raise TactileError(f"{path}: not a JSON export document ({err})") from None
 
 
