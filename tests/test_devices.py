@@ -28,7 +28,7 @@ from tactile_skills.sim.devices import (
     generator,
     load_exemplar,
 )
-from tactile_skills.sim.devices.base import device_file
+from tactile_skills.sim.devices.base import device_file, nominal_fixture
 from tactile_skills.sim.devices.generator import Variation, generate_exemplars
 from tactile_skills.sim.fixtures import Fixture
 from tactile_skills.sim.scene import Scene
@@ -283,3 +283,20 @@ def test_mechanisms_run_without_a_robot() -> None:
         mujoco.mj_step(model, data)
         device.after_step(model, data)
     assert device.all_released()
+
+
+@pytest.mark.parametrize("device_type", ["hca_a", "car_socket", "smoke_detector"])
+def test_the_nominal_fixture_has_the_types_cad_dimensions_at_the_exemplars_placement(device_type: str) -> None:
+    exemplar = generate_exemplars(device_type, 1, seed=5, name="dev", pos=(0.5, 0.1, 0.02), euler_deg=(0, 0, 30))[0]
+    nominal = nominal_fixture(exemplar)
+    raw = device_file(device_type).nominal
+    dims = [k for k in ("gap_centre", "gap", "tab_point", "tab_length", "battery_diameter", "battery_length")
+            if k in raw]
+    assert dims
+    for key in dims:
+        np.testing.assert_allclose(getattr(nominal, key), raw[key])  # the CAD value ...
+    assert any(not np.allclose(getattr(exemplar, k), raw[k]) for k in dims)  # ... not the exemplar's
+    assert (nominal.name, nominal.pos, nominal.euler_deg, nominal.device_type) == (
+        exemplar.name, exemplar.pos, exemplar.euler_deg, device_type)
+    unknown = exemplar.model_copy(update={"device_type": "my_own_type"})
+    assert nominal_fixture(unknown) is unknown  # a type the package does not know describes itself

@@ -18,7 +18,7 @@ the PCB, it does not carry it out of the casing.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -49,7 +49,7 @@ from tactile_skills.sim.devices import (
     SocketLidDevice,
     load_exemplar,
 )
-from tactile_skills.sim.devices.base import DeviceFile, device_file, merge
+from tactile_skills.sim.devices.base import DeviceFile, device_file, merge, nominal_fixture
 from tactile_skills.sim.devices.generator import generate_exemplars
 from tactile_skills.sim.fixtures import Fixture
 from tactile_skills.sim.reach import Reach, TaskPoint
@@ -125,7 +125,10 @@ def device_task_points(fixture: Fixture, reach: Reach) -> list[TaskPoint]:
     (``reach.start_quat``) — at the fixture's placed pose (m, in ``O``): an HCA's gap (levering,
     blade straight down), a socket lid's tab (lid opening, peg ``LidConfig.tilt_deg`` below the
     horizontal), a smoke detector's battery flanks at its axis (rocking, peg straight down);
-    nothing for other fixtures."""
+    nothing for other fixtures. Devices are planned with their type's nominal dimensions, as a
+    cell would from CAD (:func:`~tactile_skills.sim.devices.base.nominal_fixture`)."""
+    if isinstance(fixture, DeviceFixture):
+        fixture = nominal_fixture(fixture)
     frame = ObjectFrame(Pose(np.asarray(fixture.pos, dtype=float), np.asarray(fixture.quat)))
     start = reach.start_quat
     if isinstance(fixture, Hca):
@@ -173,6 +176,9 @@ class LeverTrial:
         seed: seed of the vision error, the sensor noise and the re-search.
         config: the skill's parameters.
         log: write the tick log there (MCAP), or ``None``.
+        nominal: the type's nominal (CAD) device the skill is told about; ``None``: the packaged
+            type's (:func:`~tactile_skills.sim.devices.base.nominal_fixture`). The exemplar's own
+            dimensions are truth and only grade.
     """
 
     fixture: Hca
@@ -182,6 +188,7 @@ class LeverTrial:
     seed: int
     config: LeverConfig = field(default_factory=LeverConfig)
     log: str | None = None
+    nominal: Hca | None = None
 
 
 @dataclass
@@ -257,7 +264,9 @@ def run_lever_trial(trial: LeverTrial, film: Callable[[MujocoRobot], None] | Non
     if film is not None:
         film(robot)
     fx = trial.fixture
-    target = LeverTarget(estimate_frame(fx, trial.noise, rng), fx.gap_centre, fx.gap)
+    nominal = trial.nominal or nominal_fixture(fx)
+    assert isinstance(nominal, Hca)
+    target = LeverTarget(estimate_frame(fx, trial.noise, rng), nominal.gap_centre, nominal.gap)
     skill = Levering(target, trial.config, trial.prior, seed=trial.seed, dt=robot.dt)
     controller = CartesianImpedance()
     sampler = _Sampler(skill, device)
@@ -370,23 +379,26 @@ def adaptation_figure(outcomes: Sequence[LeverOutcome], stats: dict[str, dict[st
 # -- the levering experiment --------------------------------------------------------------------
 
 
-def _user_devices(path: str) -> list[Hca]:
-    """The HCA exemplars of a user's device file: a packaged-style file (``nominal`` and
-    ``exemplars``) or one fixture mapping (``type: hca`` and its parameters)."""
-    raw = read_yaml(path)
+def _user_devices(path: str) -> tuple[Hca, list[Hca]]:
+    """The nominal device and the HCA exemplars of a user's device file: a packaged-style file
+    (``nominal`` and ``exemplars``) or one fixture mapping (``type: hca`` and its parameters,
+    which is then also the nominal device)."""
+    raw = read_yaml(path, "a device YAML file")
     if isinstance(raw, dict) and "nominal" in raw:
         f = validate(DeviceFile, raw, path)
         device_type = Path(path).stem
         raws = [{"type": f.type, **merge(f.nominal, {k: v for k, v in e.items() if k != "condition"}),
                  "device_type": device_type} for e in f.exemplars]
+        nominal_raw: Any = {"type": f.type, **f.nominal, "device_type": device_type}
     else:
         raws = [raw]
+        nominal_raw = raw
     devices = []
-    for i, item in enumerate(raws):
+    for i, item in enumerate([nominal_raw, *raws]):
         if not isinstance(item, dict) or item.get("type") != "hca":
-            raise ConfigError(f"{path}: device {i + 1} must be an HCA (type: hca) to be levered")
-        devices.append(validate(Hca, {"name": DEVICE, **item}, f"{path} device {i + 1}"))
-    return devices
+            raise ConfigError(f"{path}: device {i} must be an HCA (type: hca) to be levered")
+        devices.append(validate(Hca, {"name": DEVICE, **item}, f"{path} " + (f"device {i}" if i else "nominal")))
+    return devices[0], devices[1:]
 
 
 def _int_option(ctx: ExperimentContext, key: str, default: int) -> int:
@@ -414,11 +426,13 @@ def _noise_option(ctx: ExperimentContext) -> VisionNoise:
                     f"--set noise={raw}")
 
 
-def _devices(ctx: ExperimentContext) -> dict[str, list[tuple[str, Hca]]]:
-    """The devices to lever, per type: a user's file, or packaged and randomised exemplars."""
+def _devices(ctx: ExperimentContext) -> tuple[dict[str, list[tuple[str, Hca]]], dict[str, Hca]]:
+    """The devices to lever, per type: a user's file, or packaged and randomised exemplars; and
+    the nominal device of a user's type (packaged types have theirs in the package)."""
     if ctx.has_option("device"):
-        devices = _user_devices(ctx.option("device", ""))
-        return {devices[0].device_type: [(f"{d.device_type}#{i + 1}", d) for i, d in enumerate(devices)]}
+        nominal, devices = _user_devices(ctx.option("device", ""))
+        return ({nominal.device_type: [(f"{d.device_type}#{i + 1}", d) for i, d in enumerate(devices)]},
+                {nominal.device_type: nominal})
     count = _int_option(ctx, "count", 1 if ctx.quick else 34)
     types = [t for t in ctx.option("types", ",".join(HCA_TYPES)).split(",") if t]
     out: dict[str, list[tuple[str, Hca]]] = {}
@@ -429,14 +443,17 @@ def _devices(ctx: ExperimentContext) -> dict[str, list[tuple[str, Hca]]]:
         fixtures: list[tuple[str, Any]] = [(f"{kind}#{i}", load_exemplar(kind, i, name=DEVICE)) for i in packaged]
         fixtures += [(f"{kind}~{i}", f) for i, f in enumerate(generate_exemplars(kind, count, ctx.seed, name=DEVICE))]
         out[kind] = [(label, f) for label, f in fixtures if isinstance(f, Hca)]
-    return out
+    return out, {}
 
 
 def learn_then_reuse(ctx: ExperimentContext, devices: dict[str, list[tuple[str, Hca]]], noise: VisionNoise,
-                     logs: bool = True) -> tuple[list[LeverOutcome], list[LeverOutcome]]:
+                     logs: bool = True, nominal: Mapping[str, Hca] | None = None,
+                     ) -> tuple[list[LeverOutcome], list[LeverOutcome]]:
     """Every device's initial run; the type's memory from its first levered device; every
     device's adapted run from that memory. Returns the initial and the adapted outcomes; with
-    ``logs`` the tick logs of each type's first device go to ``logs/``."""
+    ``logs`` the tick logs of each type's first device go to ``logs/``. ``nominal`` gives the
+    nominal device of types the package does not know."""
+    nominal = nominal or {}
     rng = np.random.default_rng(ctx.seed)
     order = [(kind, label, placed(f, rng)) for kind, items in devices.items() for label, f in items]
     check_device_reach([(label, f) for _, label, f in order], LEVER_TOOL)
@@ -446,7 +463,8 @@ def learn_then_reuse(ctx: ExperimentContext, devices: dict[str, list[tuple[str, 
         tag = "adapted" if adapted else "initial"
         return [LeverTrial(f, label, priors[kind] if adapted else None, noise,
                            seed=2 * (ctx.seed * 10007 + i) + adapted,
-                           log=str(ctx.path(f"logs/{label}_{tag}.mcap")) if label == first[kind] and logs else None)
+                           log=str(ctx.path(f"logs/{label}_{tag}.mcap")) if label == first[kind] and logs else None,
+                           nominal=nominal.get(kind))
                 for i, (kind, label, f) in enumerate(order) if not adapted or kind in priors]
 
     ctx.progress("initial runs", 0.1)
@@ -482,9 +500,9 @@ def levering(ctx: ExperimentContext) -> ExperimentOutput:
     the skill memory learned on the type's first device — by the adapted skill (§2.4: straight
     to the recorded contact, recorded amplitude, t_c = 1.5 s). Graded from the simulator's latches
     and PCB pose."""
-    devices = _devices(ctx)
+    devices, nominal = _devices(ctx)
     noise = _noise_option(ctx)
-    initial, adapted = learn_then_reuse(ctx, devices, noise)
+    initial, adapted = learn_then_reuse(ctx, devices, noise, nominal=nominal)
     outcomes = initial + adapted
     stats = {kind: type_stats([o for o in outcomes if o.device_type == kind]) for kind in devices}
     overall = type_stats(outcomes)
@@ -674,10 +692,14 @@ def run_device_trial(trial: DeviceTrial) -> DeviceOutcome:
     frame = estimate_frame(fx, trial.noise, rng)
     skill: LidOpening | Rocking
     if isinstance(fx, SocketLid) and isinstance(device, SocketLidDevice):
-        skill = LidOpening(LidTarget(frame, fx.tab_point, fx.tab_length, fx.hinge), dt=robot.dt)
+        lid = nominal_fixture(fx)
+        assert isinstance(lid, SocketLid)
+        skill = LidOpening(LidTarget(frame, lid.tab_point, lid.tab_length, lid.hinge), dt=robot.dt)
         probe = device.hinge_angle
     elif isinstance(fx, SmokeDetector) and isinstance(device, SmokeDetectorDevice):
-        skill = Rocking(RockTarget(frame, fx.battery_centre, fx.battery_diameter / 2, fx.battery_length), dt=robot.dt)
+        nd = nominal_fixture(fx)
+        assert isinstance(nd, SmokeDetector)
+        skill = Rocking(RockTarget(frame, nd.battery_centre, nd.battery_diameter / 2, nd.battery_length), dt=robot.dt)
         probe = device.battery_displacement
     else:
         raise ConfigError(f"{trial.label}: task {trial.task!r} needs a socket_lid or smoke_detector device")

@@ -125,6 +125,22 @@ def load_exemplar(device_type: str, exemplar: int, name: str = "device", **place
     return fixture
 
 
+def nominal_fixture(fixture: DeviceFixture) -> DeviceFixture:
+    """What a cell knows of ``fixture`` before touching it: its type's nominal (CAD) parameters,
+    at the fixture's name and placement. Skills get their dimensions from this, never from the
+    exemplar (whose tolerances and wear are the simulator's truth). A fixture whose
+    ``device_type`` the package does not know is its own nominal: its file is the type's description."""
+    if fixture.device_type not in device_types():
+        return fixture
+    f = device_file(fixture.device_type)
+    cls = FIXTURE_TYPES[f.type]
+    placement = {"name": fixture.name, "pos": fixture.pos, "euler_deg": fixture.euler_deg}
+    nominal = validate(cls, {"type": f.type, **f.nominal, "device_type": fixture.device_type, **placement},
+                       f"{fixture.device_type} nominal")
+    assert isinstance(nominal, DeviceFixture)
+    return nominal
+
+
 class DeviceFixture(Fixture):
     """Fields and behaviour shared by the device fixtures (see the module docstring)."""
 
