@@ -54,7 +54,7 @@ def test_one_tick_topic_with_a_json_schema(recording, tmp_path: Path) -> None:
 
 def test_phases_are_recorded_in_order(recording) -> None:
     order = list(dict.fromkeys(recording.phases))
-    assert order == ["approach", "descend", "press", "retract"]
+    assert order == ["approach", "tare", "descend", "press", "retract"]
 
 
 @pytest.mark.parametrize(("name", "needle"), [("state.nope", "no field"), ("nope.p", "no channel"),

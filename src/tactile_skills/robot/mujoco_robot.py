@@ -8,7 +8,9 @@ torques and runs ``mj_step2`` (actuation, contacts, integration).
 
 What the state contains is what a real Franka reports: the external joint torque comes from the
 physics (contact and applied forces projected on the arm joints, one tick old, as a real
-estimate is) through the sensor model of :mod:`tactile_skills.robot.sensing`; the TCP wrench is
+estimate is) through the sensor model of :mod:`tactile_skills.robot.sensing` — exactly, or,
+when the profile has model errors, estimated from the robot's own perturbed model against the
+plant's motion and torques, with unmodelled joint friction, offsets and drift; the TCP wrench is
 estimated from it through the Jacobian, ``F_ext = J̄ᵀ τ_ext`` with the dynamically consistent
 inverse ``J̄ᵀ = Λ J M⁻¹``, as Franka's ``O_F_ext_hat_K``. The skill never sees contacts.
 
@@ -20,6 +22,7 @@ Sim-side processes — a person pushing the robot, a latch that breaks, a camera
 
 from __future__ import annotations
 
+import copy
 from typing import Protocol
 
 import mujoco
@@ -28,10 +31,17 @@ import numpy as np
 from tactile_skills.geometry.frames import cross_into
 from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.robot.dynamics import task_space_inertia_into
-from tactile_skills.robot.sensing import NoisyFilteredSignal, SensorConfig
+from tactile_skills.robot.sensing import (
+    ModelBasedEstimate,
+    NoisyFilteredSignal,
+    SensorConfig,
+    apply_joint_friction,
+    perturb_inertials,
+)
 from tactile_skills.robot.state import N_JOINTS, RobotState
-from tactile_skills.sim.panda import GRIPPER_CTRL_PER_M
-from tactile_skills.sim.scene import Scene
+from tactile_skills.sim.panda import GRIPPER_CTRL_PER_M, ROBOT_BODIES
+from tactile_skills.sim.scene import Scene, robot_model
+from tactile_skills.sim.tools import TOOL_BODY
 
 _GRAVITY = np.array([0.0, 0.0, -9.81])
 
@@ -62,8 +72,10 @@ class MujocoRobot:
 
     Args:
         scene: the compiled scene (robot, tool, fixtures).
-        seed: seed of the sensor noise.
-        sensors: sensor model; defaults to ``scene.config.sensors``.
+        seed: seed of the sensor noise and, through a second stream, of this robot's model
+            errors and joint offsets (drawn once here).
+        sensors: sensor model; defaults to ``scene.config.sensors``. When its joint friction
+            differs from the scene's, the robot gets its own copy of the plant model with it.
     """
 
     def __init__(self, scene: Scene, seed: int = 0, sensors: SensorConfig | None = None) -> None:
@@ -72,9 +84,16 @@ class MujocoRobot:
         ):
             raise ValueError("the Panda must be the first kinematic tree of the scene")
         self.scene = scene
-        self.model = scene.model
-        self.data = mujoco.MjData(self.model)
         self.sensors = sensors or scene.config.sensors
+        self.model = scene.model
+        built = scene.config.sensors
+        if (self.sensors.friction_coulomb, self.sensors.friction_viscous) != (
+            built.friction_coulomb, built.friction_viscous
+        ):
+            self.model = copy.copy(scene.model)
+            nominal = scene.model.dof_damping[scene.arm_dof] - np.asarray(built.friction_viscous)
+            apply_joint_friction(self.model, scene.arm_dof, self.sensors, nominal)
+        self.data = mujoco.MjData(self.model)
         self.mechanisms: list[Mechanism] = []
         #: Why the simulation cannot go on (``simulation_unstable``), or ``None``; the loop stops on it.
         self.fault: str | None = None
@@ -93,9 +112,24 @@ class MujocoRobot:
         self._c3 = np.zeros(3)
         self._rng = np.random.default_rng(seed)
         s = self.sensors
+        # This robot's individual errors come from their own stream, so the noise of a seed is
+        # the same with and without them.
+        errors_rng = np.random.default_rng([seed, 13])
+        self.estimator: ModelBasedEstimate | None = None
+        if s.estimates_from_model:
+            own = robot_model(scene.config.robot)
+            if own.nq != N_JOINTS + 2 or not np.array_equal(scene.finger_qpos, [N_JOINTS, N_JOINTS + 1]):
+                raise ValueError("the robot's own model must be the scene's first coordinates (arm, fingers)")
+            names = [*ROBOT_BODIES, *([TOOL_BODY] if scene.config.robot.tool is not None else [])]
+            perturb_inertials(own, np.array([own.body(b).id for b in names]), s, errors_rng)
+            self.estimator = ModelBasedEstimate(own, self.data, N_JOINTS)
+        self._gravity_error = np.zeros(N_JOINTS)
+        #: This robot's constant joint-torque offset (N·m), ``(7,)``: configured bias + its draw.
+        self.tau_ext_offset = np.asarray(s.tau_ext_bias) + s.tau_ext_offset_std * errors_rng.standard_normal(N_JOINTS)
         self._tau_sensor = NoisyFilteredSignal(
-            N_JOINTS, np.full(N_JOINTS, s.tau_ext_noise_std), np.asarray(s.tau_ext_bias), s.tau_ext_cutoff_hz,
-            self.dt, self._rng,
+            N_JOINTS, np.full(N_JOINTS, s.tau_ext_noise_std), self.tau_ext_offset, s.tau_ext_cutoff_hz,
+            self.dt, self._rng, drift_std=s.tau_ext_drift_std, drift_time=s.tau_ext_drift_time,
+            drift_rng=errors_rng,
         )
         ft_std = np.r_[np.full(3, s.ft_force_noise_std), np.full(3, s.ft_torque_noise_std)]
         self._ft_sensor = NoisyFilteredSignal(6, ft_std, np.asarray(s.ft_bias), s.ft_cutoff_hz, self.dt, self._rng)
@@ -185,19 +219,27 @@ class MujocoRobot:
         n = N_JOINTS
         d.ctrl[:n] = tau
         self.state.tau_cmd[:] = tau
+        est = self.estimator
+        if est is not None:
+            # The robot compensates gravity with its own model ĝ; the plant's gravcomp applies
+            # its true g, so the motors add ĝ − g (robot/sensing.py, part 1).
+            d.ctrl[:n] += est.gravity_error_into(self._gravity_error)
         for mech in self.mechanisms:
             mech.before_step(m, d)
         t_step = d.time
         mujoco.mj_step2(m, d)
-        # External joint torque the physics produced this step: contacts and constraints,
-        # qfrc_applied and xfrc_applied (qfrc_smooth - passive - actuator + bias = applied + xfrc).
         # The sensor models (the robot's own estimation electronics) run here, on the robot side.
         t = self._tau_true
-        t[:] = d.qfrc_constraint[:n]
-        t += d.qfrc_smooth[:n]
-        t -= d.qfrc_passive[:n]
-        t -= d.qfrc_actuator[:n]
-        t += d.qfrc_bias[:n]
+        if est is not None:
+            est.external_torque_into(t)
+        else:
+            # External joint torque the physics produced this step: contacts and constraints,
+            # qfrc_applied and xfrc_applied (qfrc_smooth - passive - actuator + bias = applied + xfrc).
+            t[:] = d.qfrc_constraint[:n]
+            t += d.qfrc_smooth[:n]
+            t -= d.qfrc_passive[:n]
+            t -= d.qfrc_actuator[:n]
+            t += d.qfrc_bias[:n]
         self._tau_sensor.update(t)
         if self.scene.ft_sensor_adr is not None:
             self._read_ft_physics()

@@ -18,6 +18,8 @@ The world frame is the robot base frame ``O``: the robot stands at the origin on
 
 from __future__ import annotations
 
+import copy
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -37,7 +39,7 @@ from pydantic import (
 from tactile_skills.config import Config, describe_validation_error, load_yaml
 from tactile_skills.errors import ConfigError
 from tactile_skills.robot.safety import SafetyLimits
-from tactile_skills.robot.sensing import SensorConfig
+from tactile_skills.robot.sensing import SensorConfig, apply_joint_friction
 from tactile_skills.robot.state import JOINT_LOWER, JOINT_UPPER
 from tactile_skills.sim.fixtures import FIXTURE_TYPES, Fixture, load_fixture_types
 from tactile_skills.sim.panda import ARM_ACTUATORS, ARM_JOINTS, FLANGE_SITE, GRIPPER_ACTUATOR, panda_spec
@@ -189,7 +191,10 @@ class Scene:
         except ValueError as err:
             detail = " ".join(str(err).split())
             raise ConfigError(f"the scene does not compile in MuJoCo: {detail}") from None
-        return Scene._index(config, spec, model)
+        scene = Scene._index(config, spec, model)
+        # The plant's unmodelled joint friction belongs to the arm (robot/sensing.py).
+        apply_joint_friction(model, scene.arm_dof, config.sensors, model.dof_damping[scene.arm_dof].copy())
+        return scene
 
     @staticmethod
     def from_yaml(path: str | Path) -> Scene:
@@ -222,9 +227,41 @@ class Scene:
         )
 
 
+def robot_spec(robot: RobotConfig) -> mujoco.MjSpec:
+    """The Panda with the scene's tool (or bare TCP) mounted: the robot part of a scene."""
+    spec = panda_spec()
+    if robot.tool is None:
+        mount_bare_tcp(spec)
+    else:
+        mount_tool(spec, robot.tool)
+    return spec
+
+
+def robot_model(robot: RobotConfig) -> mujoco.MjModel:
+    """A fresh copy of the robot's own dynamic model: arm, hand, fingers and tool, no fixtures.
+
+    The nominal parameters (Menagerie's, the tool's geometry) without mesh geoms: the model
+    serves dynamics only (:class:`~tactile_skills.robot.sensing.ModelBasedEstimate`), and
+    without 400 k mesh vertices a copy takes ~2 ms instead of 30 ms. Its ``qpos``/``qvel``
+    are the scene's first nine (arm, then the two fingers).
+    """
+    return copy.copy(_robot_model(RobotConfig(tool=robot.tool)))
+
+
+@functools.lru_cache(maxsize=16)
+def _robot_model(robot: RobotConfig) -> mujoco.MjModel:
+    spec = robot_spec(robot)
+    for geom in list(spec.geoms):
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+            spec.delete(geom)
+    for mesh in list(spec.meshes):
+        spec.delete(mesh)
+    return spec.compile()
+
+
 def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     """Assemble the MjSpec of a scene: Panda + tool + sensor + floor + fixtures."""
-    spec = panda_spec()
+    spec = robot_spec(config.robot)
     opt = spec.option
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if config.physics.cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
     opt.impratio = config.physics.impratio
@@ -232,10 +269,6 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     opt.noslip_iterations = config.physics.noslip_iterations
     if not config.physics.native_ccd:
         opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
-    if config.robot.tool is None:
-        mount_bare_tcp(spec)
-    else:
-        mount_tool(spec, config.robot.tool)
     if config.robot.ft_sensor:
         sensor = mujoco.mjtSensor
         site = mujoco.mjtObj.mjOBJ_SITE

@@ -1,12 +1,17 @@
 """Press a surface with a commanded force under impedance control (the first demo skill).
 
-Phases: ``approach`` (move above the target), ``descend`` (guarded move down until the
-estimated contact force exceeds ``contact_threshold``), ``press`` (hold the contact pose and add
-the feed-forward wrench ``f_ff = [0, 0, −force]``; with the reference at the contact point the
-impedance spring adds only what the surface yields), ``retract``.
+Phases: ``approach`` (move above the target), ``tare`` (hold still above it and capture the
+free-motion baseline of the wrench estimate, :mod:`tactile_skills.skills.tare`), ``descend``
+(guarded move down until the tared contact force exceeds ``contact_threshold``), ``press``
+(hold the contact pose and add the feed-forward wrench ``f_ff = [0, 0, −force]``; with the
+reference at the contact point the impedance spring adds only what the surface yields),
+``retract``.
 
 The skill reads only the robot's estimated external wrench; it knows the surface height only
-roughly (``target`` may be off by centimetres along z).
+roughly (``target`` may be off by centimetres along z). Taring is what an integrator does on a
+real Franka, whose estimate is off by a few newtons in free motion: contact is detected and the
+press force measured relative to the baseline, ``F̃_z = F̂_z − F̂_z,0``. ``tare_time=0`` reads
+the raw estimate instead (the behaviour before taring; ``tactile experiment sensing`` compares).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from tactile_skills.geometry.rotations import FloatArray, as_quat
 from tactile_skills.robot.state import RobotState
 from tactile_skills.skills.base import SkillRun
 from tactile_skills.skills.moves import hold, move_to, move_until
+from tactile_skills.skills.tare import WrenchTare, tare
 
 #: TCP pointing straight down (tool z along −z of O).
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])
@@ -34,14 +40,17 @@ class PressResult:
     Attributes:
         contacted: whether contact was found before ``max_descent``.
         contact_height: TCP height at first contact (m).
-        force_mean: mean estimated normal force over the last ``measure_window`` s of the press (N).
+        force_mean: mean tared estimated normal force over the last ``measure_window`` s of the
+            press (N); the raw estimate's mean is ``force_mean + baseline_z``.
         force_std: its standard deviation (N).
+        baseline_z: the free-motion baseline ``F̂_z,0`` subtracted (N); 0 without taring.
     """
 
     contacted: bool
     contact_height: float
     force_mean: float
     force_std: float
+    baseline_z: float = 0.0
 
 
 class PressSkill:
@@ -57,6 +66,8 @@ class PressSkill:
         max_descent: how far below the start to search (m).
         measure_window: trailing window of the press over which the force is averaged (s).
         stiffness: Cartesian stiffness during the press (default: seed A.2 Table I).
+        tare_time: how long to average the free-motion baseline above the target (s), after
+            the 0.3 s settle hold; 0 reads the raw estimate (no taring).
     """
 
     name = "press"
@@ -65,13 +76,15 @@ class PressSkill:
     def __init__(self, target: ArrayLike, force: float = 10.0, press_time: float = 2.0,
                  approach_height: float = 0.05, descend_speed: float = 0.02, contact_threshold: float = 2.0,
                  max_descent: float = 0.12, measure_window: float = 1.0, stiffness: ArrayLike | None = None,
-                 quat: ArrayLike = DOWN) -> None:
+                 quat: ArrayLike = DOWN, tare_time: float = 0.2) -> None:
         if not force > 0.0:
             raise ConfigError(f"press force must be > 0 N, got {force}")
         if not 0.0 < measure_window <= press_time:
             raise ConfigError(f"measure_window must be in (0, press_time={press_time}] s, got {measure_window}")
         if not 0.0 < contact_threshold < force:
             raise ConfigError(f"contact_threshold must be in (0, force={force}) N, got {contact_threshold}")
+        if not tare_time >= 0.0:
+            raise ConfigError(f"tare_time must be >= 0 s, got {tare_time}")
         self.target = np.asarray(target, dtype=float).reshape(3)
         self.force = float(force)
         self.press_time = float(press_time)
@@ -82,16 +95,22 @@ class PressSkill:
         self.measure_window = float(measure_window)
         self.stiffness = None if stiffness is None else np.asarray(stiffness, dtype=float)
         self.quat = as_quat(quat)
+        self.tare_time = float(tare_time)
+        #: The baseline of the current run (zero until captured, and without taring).
+        self.tare = WrenchTare("wrench_ext_O")
         self.signals = np.zeros(1)
 
     def _contact(self, state: RobotState) -> bool:
-        return bool(state.wrench_ext_O[2] > self.contact_threshold)
+        return self.tare.component(state, 2) > self.contact_threshold
 
     def run(self, state: RobotState) -> SkillRun[PressResult]:
         ref = Reference.hold(state, self.stiffness, phase="approach")
         above = self.target + np.array([0.0, 0.0, self.approach_height])
         state = yield from move_to(ref, state, above, self.quat, speed=0.15)
         state = yield from hold(ref, state, 0.3)
+        self.tare.clear()
+        if self.tare_time > 0.0:
+            state, _ = yield from tare(ref, state, self.tare_time, settle=0.0, into=self.tare)
         state, contacted = yield from move_until(
             ref, state, np.array([0.0, 0.0, -self.descend_speed]), self._contact, self.max_descent, phase="descend"
         )
@@ -105,11 +124,12 @@ class PressSkill:
         t_end = state.t + self.press_time
         t_measure = t_end - self.measure_window
         while state.t < t_end:
-            self.signals[0] = state.wrench_ext_O[2]
+            fz = self.tare.component(state, 2)
+            self.signals[0] = fz
             if state.t >= t_measure:
-                forces.append(float(state.wrench_ext_O[2]))
+                forces.append(fz)
             state = yield ref
         ref.wrench_ff[:] = 0.0
         yield from move_to(ref, state, above, speed=0.1, phase="retract")
         f: FloatArray = np.asarray(forces)
-        return PressResult(True, contact_height, float(f.mean()), float(f.std()))
+        return PressResult(True, contact_height, float(f.mean()), float(f.std()), float(self.tare.baseline[2]))
