@@ -16,14 +16,8 @@ from tactile_skills import loop
 from tactile_skills.config import validate
 from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.errors import ConfigError
-from tactile_skills.experiments.levering import (
-    LeverTrial,
-    VisionNoise,
-    estimate_frame,
-    near_latches,
-    run_lever_trial,
-    workcell,
-)
+from tactile_skills.experiments.levering import LeverTrial, near_latches, run_lever_trial
+from tactile_skills.experiments.workcell import VisionNoise, estimate_frame, workcell
 from tactile_skills.geometry.frames import Pose
 from tactile_skills.geometry.rotations import matrix_from_quat
 from tactile_skills.log.recorder import Recording

@@ -13,15 +13,15 @@ import pytest
 from tactile_skills.data import data_path
 from tactile_skills.errors import ConfigError
 from tactile_skills.experiments.base import ExperimentContext
-from tactile_skills.experiments.levering import (
+from tactile_skills.experiments.device_tasks import TASK_DEVICES
+from tactile_skills.experiments.maze import check_maze_reach, maze_options
+from tactile_skills.experiments.workcell import (
     LEVER_TOOL,
     PEG_TOOL,
     TABLE_TOP,
-    TASK_DEVICES,
     check_device_reach,
     device_task_points,
 )
-from tactile_skills.experiments.maze import check_maze_reach, maze_options
 from tactile_skills.robot.safety import SafetyLimits
 from tactile_skills.sim.devices import DeviceFixture, device_types, load_exemplar
 from tactile_skills.sim.devices.base import device_file
@@ -163,6 +163,7 @@ def _never(*args: object, **kwargs: object) -> object:
 @pytest.mark.parametrize("name", ["levering", "levering-demo", "lid", "rocking"])
 def test_the_device_experiments_refuse_before_any_run(name: str, tmp_path: Path,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    import tactile_skills.experiments.device_tasks as device_tasks
     import tactile_skills.experiments.levering as levering
     from tactile_skills.experiments.base import get_experiment
 
@@ -170,8 +171,9 @@ def test_the_device_experiments_refuse_before_any_run(name: str, tmp_path: Path,
         return fixture.model_copy(update={"name": "dev", "pos": (0.95, 0.0, TABLE_TOP),  # type: ignore[attr-defined]
                                           "euler_deg": (0.0, 0.0, yaw_deg)})
 
-    monkeypatch.setattr(levering, "placed", too_far)
-    monkeypatch.setattr(levering, "parallel_map", _never)
+    for module in (levering, device_tasks):
+        monkeypatch.setattr(module, "placed", too_far)
+        monkeypatch.setattr(module, "parallel_map", _never)
     monkeypatch.setattr(levering, "run_lever_trial", _never)
     ctx = ExperimentContext(out_dir=tmp_path, quick=True, options={"count": "1"})
     with pytest.raises(ConfigError, match=r"\(.* at \(0\.950, 0\.000, 0\.040\) m, yaw .*\): the .* is out of the arm's "

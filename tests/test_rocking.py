@@ -7,7 +7,8 @@ import pytest
 
 from tactile_skills import loop
 from tactile_skills.control.impedance import CartesianImpedance
-from tactile_skills.experiments.levering import DeviceTrial, VisionNoise, estimate_frame, run_device_trial, workcell
+from tactile_skills.experiments.device_tasks import DeviceTrial, run_device_trial
+from tactile_skills.experiments.workcell import VisionNoise, estimate_frame, workcell
 from tactile_skills.geometry.frames import Pose
 from tactile_skills.sim.devices import SmokeDetector, SmokeDetectorDevice, load_exemplar
 from tactile_skills.skills.rocking import RockConfig, Rocking, RockResult, RockTarget

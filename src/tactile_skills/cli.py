@@ -149,7 +149,7 @@ def bench(
 def scene_check(path: Annotated[Path, typer.Argument(help="a scene YAML file")]) -> None:
     """Validate a scene file and compile it, check that the arm reaches its fixtures' task
     points (maze cells, device tool poses); print what it contains."""
-    from tactile_skills.experiments.levering import device_task_points
+    from tactile_skills.experiments.workcell import device_task_points
     from tactile_skills.sim.reach import check_scene
     from tactile_skills.sim.scene import Scene
 

@@ -1,11 +1,9 @@
-"""Seed A.7 and 5.2–5.4: adaptive levering of HCAs, learn-then-reuse, lid opening, battery rocking.
+"""Seed A.7 and 5.2: adaptive levering of HCAs and learn-then-reuse (``levering``, ``levering-demo``).
 
-Every trial builds its own workcell — a table, the Panda with its tool, one device from
-:mod:`tactile_skills.sim.devices` placed at a random pose — and hands the skill only what a
-vision system would: the device's pose with noise (:class:`VisionNoise`). Grading reads the
-simulator's ground truth (latches, PCB pose, hinge angle, battery contacts); every run reports
-the skill's own verdict beside it, and a verdict of success the truth does not confirm counts
-as a *false success*.
+The workcell, the vision error and the device reach check are
+:mod:`tactile_skills.experiments.workcell`'s. Grading reads the simulator's ground truth
+(latches, PCB pose); every run reports the skill's own verdict beside it, and a verdict of
+success the truth does not confirm counts as a *false success*.
 
 HCA grading (``levered``): every latch on the gap half of the PCB (hook anchor at x < 0 in
 the PCB frame) has let go and the PCB's gap-side edge rose at least :data:`LIFT_MIN` — the
@@ -21,147 +19,58 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
-from pydantic import Field, NonNegativeFloat
 
 from tactile_skills import loop
-from tactile_skills.config import Config, read_yaml, validate
+from tactile_skills.config import read_yaml, validate
 from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.errors import ConfigError
 from tactile_skills.experiments.base import ExperimentContext, ExperimentOutput, experiment
 from tactile_skills.experiments.parallel import parallel_map
-from tactile_skills.geometry.frames import Pose
-from tactile_skills.geometry.rotations import FloatArray, quat_from_euler, quat_multiply
+from tactile_skills.experiments.profiles import SENSING_HELP, sensing_option
+from tactile_skills.experiments.workcell import (
+    DEVICE,
+    LEVER_TOOL,
+    MAX_RUN_S,
+    NOISE_HELP,
+    VisionNoise,
+    check_device_reach,
+    estimate_frame,
+    int_option,
+    mean_std,
+    noise_option,
+    placed,
+    workcell,
+)
+from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.log.plots import save
 from tactile_skills.log.report import Comparison
 from tactile_skills.robot.mujoco_robot import MujocoRobot
+from tactile_skills.robot.sensing import SensorConfig
 from tactile_skills.sim.devices import (
-    Device,
-    DeviceFixture,
     Hca,
     HcaDevice,
-    SmokeDetector,
-    SmokeDetectorDevice,
-    SocketLid,
-    SocketLidDevice,
     load_exemplar,
 )
 from tactile_skills.sim.devices.base import DeviceFile, device_file, merge, nominal_fixture
 from tactile_skills.sim.devices.generator import generate_exemplars
-from tactile_skills.sim.fixtures import Fixture
-from tactile_skills.sim.reach import Reach, TaskPoint
-from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.skills.levering import (
     LeverConfig,
     Levering,
     LeverPrior,
     LeverResult,
     LeverTarget,
-    ObjectFrame,
     recall,
     remember,
 )
-from tactile_skills.skills.lid import LidConfig, LidOpening, LidResult, LidTarget
-from tactile_skills.skills.rocking import Rocking, RockResult, RockTarget
 from tactile_skills.store.memory import open_memory
 
-TABLE = {"type": "table", "name": "table", "pos": [0.55, 0.0, 0.0], "size": [0.6, 0.9, 0.04]}
-TABLE_TOP = 0.04
-DEVICE = "dev"
 HCA_TYPES = ("hca_a", "hca_b", "hca_c")
-#: The tools of the levering runs and of the lid and rocking runs.
-LEVER_TOOL: dict[str, Any] = {"type": "lever_blade"}
-PEG_TOOL: dict[str, Any] = {"type": "peg"}
 #: Rise of the PCB's gap-side edge that, with the gap-side latches gone, counts as levered (m).
 LIFT_MIN = 0.0005
-#: Robot time after which a levering run is cut off (s).
-MAX_RUN_S = 150.0
-D = TypeVar("D", bound=DeviceFixture)
-
-
-class VisionNoise(Config):
-    """Error of the vision estimate of a device's pose (1 σ, drawn per run).
-
-    Attributes:
-        position_std: along each horizontal axis (m).
-        height_std: along z (m).
-        yaw_std_deg: about the vertical (deg).
-    """
-
-    position_std: NonNegativeFloat = Field(0.0002, le=0.01)
-    height_std: NonNegativeFloat = Field(0.0002, le=0.01)
-    yaw_std_deg: NonNegativeFloat = Field(0.2, le=10.0)
-
-
-def placed(fixture: D, rng: np.random.Generator, yaw_deg: float = 180.0) -> D:
-    """The device at a random pose on the table: ±3 cm, ±5 cm and ±20° around (0.5, 0) m and
-    ``yaw_deg``. HCAs come with their gap away from the robot (yaw 180°), so the lever's top
-    leans toward the robot, where the wrist has room."""
-    pos = (0.5 + float(rng.uniform(-0.03, 0.03)), float(rng.uniform(-0.05, 0.05)), TABLE_TOP)
-    yaw = yaw_deg + float(rng.uniform(-20, 20))
-    return fixture.model_copy(update={"name": DEVICE, "pos": pos, "euler_deg": (0.0, 0.0, yaw)})
-
-
-def estimate_frame(fixture: DeviceFixture, noise: VisionNoise, rng: np.random.Generator) -> Pose:
-    """The device's object frame as vision sees it: the true pose with :class:`VisionNoise`."""
-    error = rng.normal(0.0, 1.0, 3) * [noise.position_std, noise.position_std, noise.height_std]
-    yaw = quat_from_euler("z", float(rng.normal(0.0, noise.yaw_std_deg)), degrees=True)
-    return Pose(np.asarray(fixture.pos) + error, quat_multiply(yaw, fixture.quat))
-
-
-def workcell(fixture: DeviceFixture, tool: dict[str, Any], seed: int) -> tuple[MujocoRobot, Device]:
-    """A robot holding ``tool`` in front of ``fixture``, with the device's runtime attached."""
-    config = SceneConfig.model_validate({"robot": {"tool": tool}, "fixtures": [TABLE, fixture]})
-    robot = MujocoRobot(Scene.from_config(config), seed=seed)
-    return robot, fixture.attach(robot)
-
-
-def device_task_points(fixture: Fixture, reach: Reach) -> list[TaskPoint]:
-    """Where the skill of a device puts its tool tip, held as that skill holds it — the grip of
-    :meth:`~tactile_skills.skills.levering.ObjectFrame.grip` nearer the start posture's
-    (``reach.start_quat``) — at the fixture's placed pose (m, in ``O``): an HCA's gap (levering,
-    blade straight down), a socket lid's tab (lid opening, peg ``LidConfig.tilt_deg`` below the
-    horizontal), a smoke detector's battery flanks at its axis (rocking, peg straight down);
-    nothing for other fixtures. Devices are planned with their type's nominal dimensions, as a
-    cell would from CAD (:func:`~tactile_skills.sim.devices.base.nominal_fixture`)."""
-    if isinstance(fixture, DeviceFixture):
-        fixture = nominal_fixture(fixture)
-    frame = ObjectFrame(Pose(np.asarray(fixture.pos, dtype=float), np.asarray(fixture.quat)))
-    start = reach.start_quat
-    if isinstance(fixture, Hca):
-        return [TaskPoint.of("the gap", frame.point(fixture.gap_centre), [frame.grip(start)],
-                             "blade straight down the gap")]
-    if isinstance(fixture, SocketLid):
-        tilt = LidConfig().tilt_deg
-        quat = frame.grip(start, math.pi / 2 - math.radians(tilt))
-        return [TaskPoint.of("the tab", frame.point(fixture.tab_point), [quat], f"peg {tilt:g}° below the horizontal")]
-    if isinstance(fixture, SmokeDetector):
-        centre, r = np.asarray(fixture.battery_centre), fixture.battery_diameter / 2
-        return [TaskPoint.of(f"the battery's {side} flank", frame.point(centre + np.array([sign * r, 0.0, 0.0])),
-                             [frame.grip(start)], "peg pointing down")
-                for sign, side in ((-1.0, "−x"), (1.0, "+x"))]
-    return []
-
-
-def check_device_reach(devices: Sequence[tuple[str, DeviceFixture]], tool: dict[str, Any]) -> None:
-    """Refuse, before any run, devices whose task points (:func:`device_task_points`) the robot
-    holding ``tool`` cannot reach: a one-line :class:`ConfigError` naming the device, its placed
-    pose and the first point out of reach."""
-    reach = Reach(Scene.from_config(SceneConfig.model_validate({"robot": {"tool": tool}})))
-    for label, fx in devices:
-        where = ", ".join(f"{v:.3f}" for v in fx.pos)
-        reach.require(device_task_points(fx, reach), f"{label} ({fx.kind} at ({where}) m, yaw {fx.euler_deg[2]:.0f}°)")
-
-
-def mean_std(values: Sequence[float]) -> dict[str, float | None]:
-    v = np.asarray(values, dtype=float)
-    return {"mean": float(v.mean()) if v.size else None, "std": float(v.std()) if v.size else None}
-
-
-# -- one levering run ---------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -176,6 +85,7 @@ class LeverTrial:
         seed: seed of the vision error, the sensor noise and the re-search.
         config: the skill's parameters.
         log: write the tick log there (MCAP), or ``None``.
+        sensors: the robot's force-sensing profile (``None``: the scene default).
         nominal: the type's nominal (CAD) device the skill is told about; ``None``: the packaged
             type's (:func:`~tactile_skills.sim.devices.base.nominal_fixture`). The exemplar's own
             dimensions are truth and only grade.
@@ -188,6 +98,7 @@ class LeverTrial:
     seed: int
     config: LeverConfig = field(default_factory=LeverConfig)
     log: str | None = None
+    sensors: SensorConfig | None = None
     nominal: Hca | None = None
 
 
@@ -259,7 +170,7 @@ def run_lever_trial(trial: LeverTrial, film: Callable[[MujocoRobot], None] | Non
     """Run and grade one levering run (module level so runs can go to worker processes);
     ``film`` gets the robot before the run (``ExperimentContext.film``)."""
     rng = np.random.default_rng(trial.seed)
-    robot, device = workcell(trial.fixture, LEVER_TOOL, trial.seed)
+    robot, device = workcell(trial.fixture, LEVER_TOOL, trial.seed, trial.sensors)
     assert isinstance(device, HcaDevice)
     if film is not None:
         film(robot)
@@ -401,31 +312,6 @@ def _user_devices(path: str) -> tuple[Hca, list[Hca]]:
     return devices[0], devices[1:]
 
 
-def _int_option(ctx: ExperimentContext, key: str, default: int) -> int:
-    raw = ctx.option(key, str(default))
-    try:
-        value = int(raw)
-    except ValueError:
-        raise ConfigError(f"--set {key}={raw}: give a whole number") from None
-    if value < 0:
-        raise ConfigError(f"--set {key}={raw}: must be ≥ 0")
-    return value
-
-
-#: Help text of the ``--set noise=`` option shared by the device experiments.
-NOISE_HELP = "vision pose error in mm (and degrees), 1 σ; default 0.2"
-
-
-def _noise_option(ctx: ExperimentContext) -> VisionNoise:
-    raw = ctx.option("noise", "0.2")
-    try:
-        mm = float(raw)
-    except ValueError:
-        raise ConfigError(f"--set noise={raw}: give the vision position error in mm, e.g. 0.5") from None
-    return validate(VisionNoise, {"position_std": mm / 1000, "height_std": mm / 1000, "yaw_std_deg": mm},
-                    f"--set noise={raw}")
-
-
 def _devices(ctx: ExperimentContext) -> tuple[dict[str, list[tuple[str, Hca]]], dict[str, Hca]]:
     """The devices to lever, per type: a user's file, or packaged and randomised exemplars; and
     the nominal device of a user's type (packaged types have theirs in the package)."""
@@ -433,7 +319,7 @@ def _devices(ctx: ExperimentContext) -> tuple[dict[str, list[tuple[str, Hca]]], 
         nominal, devices = _user_devices(ctx.option("device", ""))
         return ({nominal.device_type: [(f"{d.device_type}#{i + 1}", d) for i, d in enumerate(devices)]},
                 {nominal.device_type: nominal})
-    count = _int_option(ctx, "count", 1 if ctx.quick else 34)
+    count = int_option(ctx, "count", 1 if ctx.quick else 34)
     types = [t for t in ctx.option("types", ",".join(HCA_TYPES)).split(",") if t]
     out: dict[str, list[tuple[str, Hca]]] = {}
     for kind in types:
@@ -464,7 +350,7 @@ def learn_then_reuse(ctx: ExperimentContext, devices: dict[str, list[tuple[str, 
         return [LeverTrial(f, label, priors[kind] if adapted else None, noise,
                            seed=2 * (ctx.seed * 10007 + i) + adapted,
                            log=str(ctx.path(f"logs/{label}_{tag}.mcap")) if label == first[kind] and logs else None,
-                           nominal=nominal.get(kind))
+                           nominal=nominal.get(kind), sensors=sensing_option(ctx))
                 for i, (kind, label, f) in enumerate(order) if not adapted or kind in priors]
 
     ctx.progress("initial runs", 0.1)
@@ -488,7 +374,7 @@ def learn_then_reuse(ctx: ExperimentContext, devices: dict[str, list[tuple[str, 
 
 @experiment("levering", "Adaptive levering of PCBs from heat cost allocators, learned then reused",
             "seed A.7 §2.2–2.4, Fig. 4–5; seed 5.2",
-            options={"device": "a device YAML file to lever instead of the packaged types",
+            options={"sensing": SENSING_HELP, "device": "a device YAML file to lever instead of the packaged types",
                      "types": "comma-separated HCA types (default: every packaged one)",
                      "count": "randomised exemplars per type (default 34, --quick 1)",
                      "noise": NOISE_HELP})
@@ -501,7 +387,7 @@ def levering(ctx: ExperimentContext) -> ExperimentOutput:
     to the recorded contact, recorded amplitude, t_c = 1.5 s). Graded from the simulator's latches
     and PCB pose."""
     devices, nominal = _devices(ctx)
-    noise = _noise_option(ctx)
+    noise = noise_option(ctx)
     initial, adapted = learn_then_reuse(ctx, devices, noise, nominal=nominal)
     outcomes = initial + adapted
     stats = {kind: type_stats([o for o in outcomes if o.device_type == kind]) for kind in devices}
@@ -585,7 +471,7 @@ def stream_figure(outcomes: Sequence[LeverOutcome], path: Path) -> Path:
 
 @experiment("levering-demo", "A stream of heat cost allocators disassembled with one skill memory",
             "seed A.7 §2.4, Fig. 5c; seed 5.2",
-            options={"count": "devices in the stream (default 30, --quick 9)",
+            options={"sensing": SENSING_HELP, "count": "devices in the stream (default 30, --quick 9)",
                      "noise": NOISE_HELP,
                      "cells": "workcells levering in parallel (default 2)"})
 def levering_demo(ctx: ExperimentContext) -> ExperimentOutput:
@@ -595,15 +481,15 @@ def levering_demo(ctx: ExperimentContext) -> ExperimentOutput:
     levered by the adaptive skill and its amplitude and contact poses are stored; every later
     one of that type is levered straight from the memory, faster. Vision error: --set noise;
     --video films the first device."""
-    count = _int_option(ctx, "count", 9 if ctx.quick else 30)
-    noise = _noise_option(ctx)
+    count = int_option(ctx, "count", 9 if ctx.quick else 30)
+    noise = noise_option(ctx)
     rng = np.random.default_rng(ctx.seed)
     pool = [(f"{kind}~{i}", f) for kind in HCA_TYPES
             for i, f in enumerate(generate_exemplars(kind, math.ceil(count / len(HCA_TYPES)), ctx.seed, name=DEVICE))]
     order = rng.permutation(len(pool))[:count]
     stream = [(pool[i][0], placed(pool[i][1], rng)) for i in order]
     check_device_reach(stream, LEVER_TOOL)
-    workers = max(1, _int_option(ctx, "cells", 2))
+    workers = max(1, int_option(ctx, "cells", 2))
     outcomes: list[LeverOutcome] = []
     with open_memory(ctx.path("memory.sqlite")) as memory:
         for start in range(0, len(stream), workers):
@@ -614,7 +500,8 @@ def levering_demo(ctx: ExperimentContext) -> ExperimentOutput:
                 assert isinstance(fixture, Hca)
                 trials.append(LeverTrial(fixture, label, recall(memory, fixture.device_type), noise,
                                          seed=ctx.seed * 7919 + i,
-                                         log=str(ctx.path(f"logs/{i:02d}_{label}.mcap")) if i < 2 else None))
+                                         log=str(ctx.path(f"logs/{i:02d}_{label}.mcap")) if i < 2 else None,
+                                         sensors=sensing_option(ctx)))
             filmed = [run_lever_trial(trials.pop(0), ctx.film)] if ctx.video is not None and start == 0 else []
             for o in filmed + parallel_map(run_lever_trial, trials, workers):
                 if o.result is not None:
@@ -631,211 +518,3 @@ def levering_demo(ctx: ExperimentContext) -> ExperimentOutput:
     metrics = {"types": stats, "overall": overall, "noise": noise.model_dump(),
                "stream": [o.summary() for o in outcomes]}
     return ExperimentOutput(metrics=metrics, comparisons=comparisons, figures=figures, notes=NOTES)
-
-
-# -- lid opening and battery rocking -------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class DeviceTrial:
-    """One lid-opening or rocking run.
-
-    Attributes:
-        task: ``lid`` (a ``socket_lid`` device) or ``rocking`` (a ``smoke_detector``).
-        fixture: the device, already placed.
-        label: its name in the results.
-        noise: the vision error.
-        seed: seed of the vision error and the sensor noise.
-        log: write the tick log there (MCAP), or ``None``.
-    """
-
-    task: str
-    fixture: DeviceFixture
-    label: str
-    noise: VisionNoise
-    seed: int
-    log: str | None = None
-
-
-@dataclass
-class DeviceOutcome:
-    """A graded lid or rocking run; ``trace`` holds t (s), then the skill's signals, then the
-    truth sample (hinge angle in rad, or battery displacement in m), at 100 Hz."""
-
-    task: str
-    label: str
-    status: str
-    success: bool
-    verdict: bool
-    duration_s: float | None
-    truth: dict[str, Any]
-    skill: dict[str, Any]
-    trace: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
-
-    @property
-    def false_success(self) -> bool:
-        return self.verdict and not self.success
-
-    def summary(self) -> dict[str, Any]:
-        return {"device": self.label, "status": self.status, "success": self.success, "verdict": self.verdict,
-                "false_success": self.false_success, "duration_s": self.duration_s, **self.truth, **self.skill}
-
-
-def run_device_trial(trial: DeviceTrial) -> DeviceOutcome:
-    """Run and grade one lid or rocking run (module level for worker processes).
-
-    Lid: the latch released and the lid swung open ≥ :data:`LID_OPEN_DEG` (truth). Rocking:
-    both spring contacts gone (``battery_free``)."""
-    rng = np.random.default_rng(trial.seed)
-    fx = trial.fixture
-    robot, device = workcell(fx, PEG_TOOL, trial.seed)
-    frame = estimate_frame(fx, trial.noise, rng)
-    skill: LidOpening | Rocking
-    if isinstance(fx, SocketLid) and isinstance(device, SocketLidDevice):
-        lid = nominal_fixture(fx)
-        assert isinstance(lid, SocketLid)
-        skill = LidOpening(LidTarget(frame, lid.tab_point, lid.tab_length, lid.hinge), dt=robot.dt)
-        probe = device.hinge_angle
-    elif isinstance(fx, SmokeDetector) and isinstance(device, SmokeDetectorDevice):
-        nd = nominal_fixture(fx)
-        assert isinstance(nd, SmokeDetector)
-        skill = Rocking(RockTarget(frame, nd.battery_centre, nd.battery_diameter / 2, nd.battery_length), dt=robot.dt)
-        probe = device.battery_displacement
-    else:
-        raise ConfigError(f"{trial.label}: task {trial.task!r} needs a socket_lid or smoke_detector device")
-    rows: list[list[float]] = []
-
-    def sample(state: Any) -> None:
-        if round(state.t * 1000) % 10 == 0:
-            rows.append([state.t, *skill.signals, probe()])
-
-    run = loop.run(robot, skill, CartesianImpedance(), max_duration=MAX_RUN_S, record=trial.log is not None,
-                   on_tick=sample, metadata={"device": trial.label})
-    if trial.log and run.recording is not None:
-        run.recording.write_mcap(trial.log)
-    result = run.skill_result
-    assert result is None or isinstance(result, LidResult | RockResult)
-    trace = np.array(rows)
-    status = run.status if run.stop_reason is None else f"{run.status}: {run.stop_reason}"
-    if isinstance(device, SocketLidDevice):
-        angle = float(trace[:, -1].max()) if trace.size else 0.0
-        truth: dict[str, Any] = {"latch_released": device.all_released(), "max_hinge_angle_deg": math.degrees(angle)}
-        success = device.all_released() and math.degrees(angle) >= LID_OPEN_DEG
-    else:
-        assert isinstance(device, SmokeDetectorDevice)
-        truth = {"battery_free": device.battery_free(), "contacts_released": device.released(),
-                 "damage": device.damage(), "battery_displacement_mm": 1000 * device.battery_displacement()}
-        success = device.battery_free()
-    skill_info = {} if result is None else {k: v for k, v in vars(result).items() if k not in ("success",)}
-    return DeviceOutcome(trial.task, trial.label, status, success, bool(result is not None and result.success),
-                         result.duration_s if result is not None else None, truth, skill_info, trace)
-
-
-#: Opening of the lid (deg) that, with its latch released, counts as opened.
-LID_OPEN_DEG = 30.0
-#: Per task: the packaged device type and the yaw it is presented at (deg).
-TASK_DEVICES = {"lid": ("car_socket", -90.0), "rocking": ("smoke_detector", 0.0)}
-
-
-def device_trials(ctx: ExperimentContext, task: str, noise: VisionNoise) -> list[DeviceTrial]:
-    """The packaged exemplars and --set count=N (default 20, quick 1) randomised ones, placed."""
-    kind, yaw = TASK_DEVICES[task]
-    count = _int_option(ctx, "count", 1 if ctx.quick else 20)
-    packaged = (1,) if ctx.quick else range(1, len(device_file(kind).exemplars) + 1)
-    fixtures = [(f"{kind}#{i}", load_exemplar(kind, i, name=DEVICE)) for i in packaged]
-    fixtures += [(f"{kind}~{i}", f) for i, f in enumerate(generate_exemplars(kind, count, ctx.seed, name=DEVICE))]
-    rng = np.random.default_rng(ctx.seed)
-    return [DeviceTrial(task, placed(f, rng, yaw), label, noise, seed=ctx.seed * 7919 + i,
-                        log=str(ctx.path(f"logs/{label}.mcap")) if i == 0 else None)
-            for i, (label, f) in enumerate(fixtures)]
-
-
-def device_stats(outcomes: Sequence[DeviceOutcome], randomised: bool = False) -> dict[str, Any]:
-    runs = [o for o in outcomes if "~" in o.label] if randomised else list(outcomes)
-    return {
-        "runs": len(runs),
-        "success_rate": float(np.mean([o.success for o in runs])) if runs else None,
-        "false_success_rate": float(np.mean([o.false_success for o in runs])) if runs else None,
-        "duration_s": mean_std([o.duration_s for o in runs if o.success and o.duration_s is not None]),
-        "peak_force_n": mean_std([float(o.skill["peak_force"]) for o in runs if "peak_force" in o.skill]),
-    }
-
-
-def device_figure(outcomes: Sequence[DeviceOutcome], columns: tuple[str, ...], truth: str, scale: float,
-                  path: Path, title: str) -> Path:
-    """The skill's force signals and the truth sample of the first few runs against time."""
-    shown = [o for o in outcomes if o.trace.size][:4]
-    fig, axes = plt.subplots(2, len(shown), figsize=(4.2 * len(shown), 5.2), squeeze=False, sharex="col")
-    for k, o in enumerate(shown):
-        t = o.trace[:, 0] - o.trace[0, 0]
-        for i, name in enumerate(columns):
-            axes[0, k].plot(t, o.trace[:, 1 + i], lw=0.9, label=name)
-        axes[0, k].set_title(f"{o.label}: {'success' if o.success else 'failure'}", fontsize=9)
-        axes[0, k].set_ylabel("N")
-        axes[0, k].legend(fontsize=7)
-        axes[1, k].plot(t, scale * o.trace[:, -1], lw=1.0, color="k")
-        axes[1, k].set_ylabel(truth)
-        axes[1, k].set_xlabel("t (s)")
-        for ax in axes[:, k]:
-            ax.grid(alpha=0.3)
-    fig.suptitle(title)
-    return save(fig, path)
-
-
-def _device_experiment(ctx: ExperimentContext, task: str) -> tuple[list[DeviceOutcome], dict[str, Any]]:
-    noise = _noise_option(ctx)
-    trials = device_trials(ctx, task, noise)
-    check_device_reach([(t.label, t.fixture) for t in trials], PEG_TOOL)
-    ctx.progress(f"{task} runs", 0.1)
-    outcomes = parallel_map(run_device_trial, trials)
-    metrics = {**device_stats(outcomes), "randomised": device_stats(outcomes, randomised=True),
-               "noise": noise.model_dump(), "trials": [o.summary() for o in outcomes]}
-    return outcomes, metrics
-
-
-def _rate_row(name: str, m: dict[str, Any], seed: str) -> Comparison:
-    d = m["duration_s"]
-    ours = (f"{100 * (m['success_rate'] or 0):.0f} % of {m['runs']}, false successes "
-            f"{100 * (m['false_success_rate'] or 0):.0f} %"
-            + (f", {d['mean']:.1f} ± {d['std']:.1f} s" if d["mean"] is not None else ""))
-    return Comparison(name, ours, seed, "target ≥ 95 % over 20 randomised exemplars")
-
-
-@experiment("lid", "Opening a car socket's lid by levering with a peg", "seed 5.4, Fig. 6",
-            options={"count": "randomised exemplars (default 20, --quick 1)",
-                     "noise": NOISE_HELP})
-def lid(ctx: ExperimentContext) -> ExperimentOutput:
-    """The packaged car-socket exemplars and --set count=N (default 20) randomised ones: the peg
-    starts without contact, establishes it under force control, stops force control when the
-    contact is lost and restarts it when it is sensed again, and levers the lid's tab up with
-    growing force impulses until the latch gives way; then it swings the lid open. Graded by the
-    latch and the lid's hinge angle (≥ 30°)."""
-    outcomes, metrics = _device_experiment(ctx, "lid")
-    figures = [device_figure(outcomes, ("F_n", "F_d"), "hinge angle (deg)", 180.0 / math.pi,
-                             ctx.path("lid_forces.png"), "seed 5.4: contact force, desired force, lid angle")]
-    comparisons = [_rate_row("lid opened (all)", metrics, "lid opened (qualitative)"),
-                   _rate_row("lid opened (randomised)", metrics["randomised"], "—")]
-    notes = ["The peg lies 20° below horizontal under the tab; force control is velocity-resolved "
-             "(A.7 eq. (27)–(28)) along the socket axis with the growing periodic force pattern of A.7 eq. (26). "
-             "Sockets are presented with their tab pointing along the robot's −y (yaw −90° ± 20°): with the tab toward "
-             "the robot the wrist runs into joint 6's limit, away from it the arm is stretched and cannot track."]
-    return ExperimentOutput(metrics=metrics, comparisons=comparisons, figures=figures, notes=notes)
-
-
-@experiment("rocking", "Removing a smoke detector's battery by rocking it loose", "seed 5.3, Fig. 5",
-            options={"count": "randomised exemplars (default 20, --quick 1)",
-                     "noise": NOISE_HELP})
-def rocking(ctx: ExperimentContext) -> ExperimentOutput:
-    """The packaged smoke-detector exemplars and --set count=N (default 20) randomised ones: the
-    peg pushes the battery back and forth at its axis' height with impulses growing by 3 N, and
-    stops when a push meets no opposing force at the middle and at both ends. Graded by the
-    battery's spring contacts (both released)."""
-    outcomes, metrics = _device_experiment(ctx, "rocking")
-    figures = [device_figure(outcomes, ("F_n", "F_cmd"), "battery displacement (mm)", 1000.0,
-                             ctx.path("rocking_forces.png"), "seed 5.3: measured and commanded push, battery")]
-    comparisons = [_rate_row("battery freed (all)", metrics, "battery removed (qualitative)"),
-                   _rate_row("battery freed (randomised)", metrics["randomised"], "—")]
-    notes = ["The spring contacts are point (ball-joint) constraints: a battery held by one contact swings freely "
-             "about it, so freedom at the middle is confirmed by pushes at both ends (at the held end the push "
-             "loads the last contact directly)."]
-    return ExperimentOutput(metrics=metrics, comparisons=comparisons, figures=figures, notes=notes)

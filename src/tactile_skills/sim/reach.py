@@ -389,7 +389,7 @@ TaskPointsOf = Callable[[Fixture, Reach], Sequence[TaskPoint]]
 def check_scene(scene: Scene, task_points: TaskPointsOf | None = None) -> None:
     """Check every fixture of ``scene`` that has task points: mazes over their cells
     (:func:`check_maze`), any other fixture over ``task_points(fixture, reach)`` (e.g. the device
-    task points of :func:`tactile_skills.experiments.levering.device_task_points`).
+    task points of :func:`tactile_skills.experiments.workcell.device_task_points`).
 
     Raises:
         ConfigError: one line naming the fixture and its first point out of reach.
