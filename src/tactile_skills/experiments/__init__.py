@@ -5,7 +5,8 @@ from __future__ import annotations
 import importlib
 
 #: Experiment modules, imported on demand so the CLI starts fast.
-MODULES = ("press_box", "peg_in_hole", "polishing", "maze", "levering", "device_tasks", "mechanisms", "sensing")
+MODULES = ("press_box", "peg_in_hole", "polishing", "maze", "levering", "device_tasks", "mechanisms", "sensing",
+           "robustness")
 
 
 def load_all() -> None:

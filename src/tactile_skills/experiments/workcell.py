@@ -158,5 +158,10 @@ def noise_option(ctx: ExperimentContext) -> VisionNoise:
         mm = float(raw)
     except ValueError:
         raise ConfigError(f"--set noise={raw}: give the vision position error in mm, e.g. 0.5") from None
-    return validate(VisionNoise, {"position_std": mm / 1000, "height_std": mm / 1000, "yaw_std_deg": mm},
-                    f"--set noise={raw}")
+    return vision_noise(mm, f"--set noise={raw}")
+
+
+def vision_noise(mm: float, source: str = "vision error") -> VisionNoise:
+    """A vision error of ``mm`` millimetres along x, y and z and ``mm`` degrees of yaw (1 σ),
+    the one-number scale every device experiment uses (one-line :class:`ConfigError` if out of range)."""
+    return validate(VisionNoise, {"position_std": mm / 1000, "height_std": mm / 1000, "yaw_std_deg": mm}, source)
