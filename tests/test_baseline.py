@@ -37,7 +37,7 @@ def layout(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def reach_task(layout: Path, **config: float) -> ReachTask:
     rig = build_rig(str(layout), CELL)
-    return ReachTask(rig.robot, maze_goal(rig.layout), np.array([0.0, 0.0, -PRESS, 0.0, 0.0, 0.0]),
+    return ReachTask(rig.robot, maze_goal(rig), np.array([0.0, 0.0, -PRESS, 0.0, 0.0, 0.0]),
                      ReachConfig(step=CELL / 2, **config), SAFETY)
 
 

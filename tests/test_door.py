@@ -9,7 +9,8 @@ import pytest
 
 from tactile_skills.config import validate
 from tactile_skills.errors import ConfigError
-from tactile_skills.experiments.mechanisms import DoorRig, door_rig, guide
+from tactile_skills.experiments.door import DoorRig, door_rig
+from tactile_skills.experiments.mechanism_common import guide
 from tactile_skills.sim.door import Door
 
 #: A soft hand for the scripted pushes (N/m, N·m/rad): at most ~30 N against a locked door.

@@ -7,7 +7,8 @@ import pytest
 
 from tactile_skills.config import validate
 from tactile_skills.errors import ConfigError
-from tactile_skills.experiments.mechanisms import gear_rig, guide
+from tactile_skills.experiments.gearbox import gear_rig
+from tactile_skills.experiments.mechanism_common import guide
 from tactile_skills.sim.gearbox import Gearbox
 
 SOFT = np.array([400.0, 400.0, 400.0, 30.0, 30.0, 30.0])
@@ -19,7 +20,8 @@ def knob(gb: Gearbox, x: float, y: float, z: float = 0.0) -> tuple[np.ndarray, N
 
 @pytest.mark.slow
 def test_reverse_needs_the_press_and_is_left_without_it() -> None:
-    robot, gb, mech, _ = gear_rig()
+    rig = gear_rig()
+    robot, gb, mech = rig.robot, rig.gearbox, rig.mech
     d, s = gb.throw, gb.plane_spacing
     guide(robot, [knob(gb, 0.0, 0.0), knob(gb, 0.0, s), knob(gb, -d, s)], SOFT)
     assert mech.gear() is None and mech.pin()[0] > -0.01  # stopped by the lockout
@@ -31,14 +33,16 @@ def test_reverse_needs_the_press_and_is_left_without_it() -> None:
 
 @pytest.mark.slow
 def test_the_gate_blocks_the_lane_inside_a_slot() -> None:
-    robot, gb, mech, _ = gear_rig()
+    rig = gear_rig()
+    robot, gb, mech = rig.robot, rig.gearbox, rig.mech
     guide(robot, [knob(gb, gb.throw, gb.plane_spacing)], SOFT)  # straight from 3 toward 5
     assert mech.gear() == "3"
 
 
 @pytest.mark.slow
 def test_detents_hold_a_gear_against_a_small_push() -> None:
-    robot, gb, mech, _ = gear_rig()
+    rig = gear_rig()
+    robot, gb, mech = rig.robot, rig.gearbox, rig.mech
     small = 0.6 * gb.detent_force / SOFT[0]
     guide(robot, [(gb.knob_world(gb.throw - small, 0.0), None)], SOFT)
     assert abs(mech.pin()[0] - gb.throw) < 0.003

@@ -4,8 +4,11 @@ the quick runs of ``maze`` and ``maze-locked`` on physics."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
+from typing import Any, cast
 
+import numpy as np
 import pytest
 
 import tactile_skills.experiments.maze as maze_experiments
@@ -14,6 +17,7 @@ from tactile_skills.errors import ConfigError
 from tactile_skills.experiments.runner import run_experiment
 from tactile_skills.learning.discovery import discover
 from tactile_skills.learning.graph_world import maze_discovery_config, maze_world
+from tactile_skills.learning.task import POSITION_ERROR, TaskDescription
 from tactile_skills.sim.maze import Maze, resolve_layout
 from tactile_skills.sim.maze_layout import MazeLayout
 
@@ -38,6 +42,25 @@ def test_grading_matches_a_complete_discovery_and_counts_what_is_missing() -> No
     result.graph.goal = None
     graded = maze_experiments.grade(result, layout)
     assert graded["nodes_found"] == 7 and graded["edges_found"] == 6 and not graded["goal_matched"]
+
+
+def test_a_taught_goal_beside_the_corridor_is_refused_in_one_line() -> None:
+    layout = seed_layout("seed_maze")
+    result = discover(maze_world(layout), config=maze_discovery_config(layout.cell_size), encode=False)
+    result.graph.goal = None  # as if the goal test around the taught point had never fired
+
+    def rig(offset: tuple[float, float]) -> maze_experiments.MazeRig:
+        taught = TaskDescription({"goal": np.array([*(layout.goal_xy + offset), 0.1])}, goal="goal")
+        return maze_experiments.MazeRig(cast(Any, None), cast(Any, None), layout, None, 0.0, taught)
+
+    with pytest.raises(ConfigError) as err:  # across the goal's corridor, beyond the 10 mm goal radius
+        maze_experiments.check_goal_taught(rig((0.012, 0.0)), result)
+    assert "\n" not in str(err.value) and "--set teach_error" in str(err.value)
+    assert re.match(r"the taught goal point is 1\d\.\d mm from the nearest place the stylus reached, beyond the "
+                    r"goal radius \(10 mm\)", str(err.value)), err.value
+    maze_experiments.check_goal_taught(rig((0.0, -0.2)), result)  # far from every corridor: a result, not bad input
+    result.graph.goal = 1
+    maze_experiments.check_goal_taught(rig((0.012, 0.0)), result)  # reached: nothing to check
 
 
 def test_maze_fixture_validation() -> None:
@@ -73,6 +96,9 @@ def test_quick_maze_finds_every_node_and_beats_the_baseline(tmp_path: Path) -> N
     assert r["nodes_found"] == r["nodes_true"] == 8 and r["spurious_nodes"] == 0
     assert r["edges_found"] == r["edges_true"] == 7
     assert r["goal_matched"] and r["start_matched"] and not r["exploration"]["safety_stops"]
+    # the goal point was taught by a person, with the default error (graded by the layout's G)
+    assert r["task"]["position_error_m"] == POSITION_ERROR
+    assert 0.0 < r["task"]["teaching_error_m"] < maze_experiments.GOAL_RADIUS * 0.05
     assert 0.0 < r["exploration_time_s"] < 400.0
     assert r["episodes_to_converge"]["converged_seeds"] == 20 and r["episodes_to_converge"]["mean"] <= 5.0
     assert r["baseline_rollouts"] >= 10 * r["hierarchical_rollouts"]

@@ -1,4 +1,5 @@
-"""Quick runs of the mechanism experiments (seed A.3 §4.2–4.4), graded by the mechanisms' ground truth."""
+"""Quick runs of the mechanism experiments (seed A.3 §4.2–4.4), graded by the mechanisms' ground truth,
+with the task knowledge a person taught them (default teaching errors)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,11 @@ from pathlib import Path
 
 import pytest
 
-import tactile_skills.experiments.mechanisms  # noqa: F401  (registers the experiments)
+from tactile_skills.experiments.gearbox import TARGET_GEAR, gear_rig, gear_states, teach_gears
 from tactile_skills.experiments.runner import run_experiment
+from tactile_skills.learning.graph import TaskGraph
+from tactile_skills.learning.task import ANGLE_ERROR_DEG, POSITION_ERROR
+from test_task import todays_labels
 
 KEYS = {"nodes_found", "nodes_true", "exploration_time_s", "episodes_to_converge"}
 
@@ -33,6 +37,9 @@ def test_door_quick(tmp_path: Path) -> None:
     # ... whose greedy plans open both doors when executed on the robot, graded by the hinge
     truth = data["learned_policy_opens_door_truth"]["per_seed"]
     assert all(truth[i] for i, e in enumerate(conv["per_seed"]) if e is not None)
+    # the robot's open door is the angle a person taught, with a person's error
+    task = data["task"]
+    assert task["angle_error_deg"] == ANGLE_ERROR_DEG and 0.0 < abs(task["teaching_error_deg"]) < 3 * ANGLE_ERROR_DEG
 
 
 @pytest.mark.slow
@@ -40,6 +47,19 @@ def test_gearbox_quick(tmp_path: Path) -> None:
     data = results("gearbox", tmp_path)
     assert set(data["states_matched"]) == {"1", "2", "3", "4", "5", "R", "N12", "N34", "N5R"}
     assert all(data["shift_executed_truth"].values())
+    # the names were taught by a person (default error), and the truth agrees with every one
+    assert data["task"]["position_error_m"] == POSITION_ERROR
+    assert 0.0 < max(data["task"]["teaching_error_m"].values()) < 4 * POSITION_ERROR
+    labels = data["labels_truth"]
+    assert labels["labelled"] >= 9 and labels["correct"] == labels["labelled"] and not labels["wrong"]
+    # on the graph the run discovered, a teaching without error gives the truth's labels, and the
+    # same target node
+    graph = TaskGraph.from_dict(json.loads((tmp_path / "gearbox" / "gearbox_graph.json").read_text()))
+    gearbox = gear_rig().gearbox  # placed as in the run
+    exact = teach_gears(gearbox)
+    named = gear_states(graph, exact)
+    assert named == todays_labels(graph, gearbox)
+    assert exact.named_nodes(graph, named, axes=(0, 1))[TARGET_GEAR] == graph.goal
 
 
 @pytest.mark.slow

@@ -12,7 +12,8 @@ from tactile_skills.config import validate
 from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.control.reference import Reference
 from tactile_skills.errors import ConfigError
-from tactile_skills.experiments.mechanisms import guide, lamp_rig
+from tactile_skills.experiments.mechanism_common import guide
+from tactile_skills.experiments.plate_lamp import lamp_rig
 from tactile_skills.geometry.rotations import quat_from_rotvec, quat_multiply
 from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.sim.plate_lamp import PlateLamp, PlateLampMechanism

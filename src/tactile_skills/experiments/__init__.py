@@ -5,8 +5,8 @@ from __future__ import annotations
 import importlib
 
 #: Experiment modules, imported on demand so the CLI starts fast.
-MODULES = ("press_box", "peg_in_hole", "polishing", "maze", "levering", "device_tasks", "mechanisms", "sensing",
-           "robustness")
+MODULES = ("press_box", "peg_in_hole", "polishing", "maze", "levering", "device_tasks", "door", "gearbox",
+           "plate_lamp", "sensing", "robustness")
 
 
 def load_all() -> None:

@@ -12,8 +12,10 @@ the start node") is a scripted impedance move; from there:
    :class:`~tactile_skills.control.csf.CSFController` — translation following the constraint
    with the seed's 2000 N/m tangential gain and zero across, the stylus orientation held, the
    stylus pressed on the plate with 3 N. The goal predicate is the measured TCP within
-   0.2 cells of the goal cell's centre. Graded against the layout's true graph (simulator
-   truth): nodes matched within half a cell, edges, robot time.
+   0.2 cells (:data:`GOAL_RADIUS`) of the goal point a person taught (:func:`teach_maze`: the
+   goal cell's centre with a person's error, ``--set teach_error``). Graded against the
+   layout's true graph (simulator truth): nodes matched within half a cell, the goal node
+   against the true goal cell, edges, robot time.
 2. **Q-learning** (highest level) over 20 seeds with the seed's α = 0.9, γ = 0.92, ε = 0.8:
 
    * ``maze``: on the discovered graph alone (seed §4.1: "the algorithm at the highest level has
@@ -38,7 +40,11 @@ the start node") is a scripted impedance move; from there:
    greedy policy reaches the goal, against the hierarchical learner's probes.
 
 Options: ``--set layout=FILE`` (a layout file or packaged maze name), ``--set cell=0.05`` (cell
-size, m), ``--set sb3=auto|on|off``.
+size, m), ``--set teach_error=2`` (σ of the taught goal point, mm per axis), ``--set sb3=auto|on|off``.
+
+What the robot is told: where the maze ends, as one point a person taught (:func:`teach_maze`);
+the start is where the operator put the stylus (:class:`GuideToStart`). Everything else it
+discovers; the layout file is the simulator's truth, for grading.
 """
 
 from __future__ import annotations
@@ -85,6 +91,7 @@ from tactile_skills.learning.qlearning import (
     execute_plan,
     shortest_path_plan,
 )
+from tactile_skills.learning.task import OPTION, POSITION_ERROR, TaskDescription, check_error, teach
 from tactile_skills.log.plots import save
 from tactile_skills.log.report import Comparison
 from tactile_skills.robot.mujoco_robot import MujocoRobot
@@ -118,6 +125,9 @@ USER_STEP = 0.01
 SB3_BUDGET = 16384
 #: Safety limits of every run: Franka's defaults with a 0.3 m/s Cartesian speed reflex.
 SAFETY = SafetyLimits(tcp_speed_limit=0.3)
+#: The goal predicate's radius around the taught goal point, in cells; a person's error up to a
+#: third of it is accepted (:func:`~tactile_skills.learning.task.check_error`).
+GOAL_RADIUS = 0.2
 
 
 @dataclass
@@ -129,6 +139,8 @@ class MazeRig:
     layout: MazeLayout
     gate: MazeGate | None
     guide_time_s: float
+    #: What the robot was taught: the goal point (:func:`teach_maze`).
+    task: TaskDescription
 
 
 class GuideToStart:
@@ -160,8 +172,20 @@ def maze_scene(layout: str, cell: float) -> SceneConfig:
     return SceneConfig(robot=RobotConfig(tool=tool), safety=SAFETY, fixtures=(table, maze))
 
 
-def build_rig(layout: str, cell: float, seed: int = 0) -> MazeRig:
-    """Compile the scene, add the gate mechanism and guide the stylus onto the start cell."""
+def teach_maze(maze: Maze, layout: MazeLayout, error: float = 0.0, seed: int = 0) -> TaskDescription:
+    """The person's teaching of the maze's goal: they guide the stylus to the goal cell once and
+    the robot records the TCP there. Simulated: the centre of the layout's goal cell ``G``
+    (:meth:`Maze.cell_point` — the only place the learner's goal comes from the maze) plus a
+    person's error of σ ``error`` (m per axis), drawn from ``seed``; 0 hands the truth through."""
+    goal = maze.cell_point(layout, layout.goal) + np.array([0.0, 0.0, TIP_RADIUS])
+    return teach({"goal": goal}, goal="goal", position_error=error, seed=seed,
+                 source="goal: the stylus guided to the maze's goal cell once by a person")
+
+
+def build_rig(layout: str, cell: float, seed: int = 0, teach_error: float = 0.0) -> MazeRig:
+    """Compile the scene, add the gate mechanism, guide the stylus onto the start cell, and have
+    the person teach the goal with an error of σ ``teach_error`` (m per axis, :func:`teach_maze`;
+    the default 0 teaches the goal cell's centre, for tests of the explorer)."""
     config = maze_scene(layout, cell)
     robot = MujocoRobot(Scene.from_config(config), seed=seed)
     maze = config.fixture("maze")
@@ -172,13 +196,14 @@ def build_rig(layout: str, cell: float, seed: int = 0) -> MazeRig:
     result = loop.run(robot, GuideToStart(start), CartesianImpedance(), max_duration=20.0, record=False)
     if not result.completed:
         raise RuntimeError(f"guiding the stylus to the start failed: {result.stop_reason} {result.detail}")
-    return MazeRig(robot, maze, grid, gate, result.duration_s)
+    return MazeRig(robot, maze, grid, gate, result.duration_s, teach_maze(maze, grid, teach_error, seed))
 
 
-def maze_goal(layout: MazeLayout) -> GoalPredicate:
-    """The task's goal: the measured TCP within 0.2 cells of the goal cell's centre (plane)."""
-    goal = layout.goal_xy
-    radius = 0.2 * layout.cell_size
+def maze_goal(rig: MazeRig) -> GoalPredicate:
+    """The task's goal: the measured TCP within :data:`GOAL_RADIUS` cells of the taught goal
+    point (in the plane of the maze)."""
+    goal = rig.task.goal_point()[:2]
+    radius = GOAL_RADIUS * rig.layout.cell_size
 
     def reached(p: FloatArray, q: FloatArray) -> bool:
         return float(np.hypot(p[0] - goal[0], p[1] - goal[1])) <= radius
@@ -191,7 +216,7 @@ def maze_explorer(rig: MazeRig) -> ConstraintExplorer:
     csf = CSFController(CSFConfig(rotation=CSFPart(follow=False, stiffness=60.0, max_lag=0.05)))
     c = rig.layout.cell_size
     config = ExplorerConfig(speed=0.05, start_distance=0.4 * c, follow_speed=0.1)
-    return ConstraintExplorer(rig.robot, csf, maze_goal(rig.layout), config, contact_wrench=(0, 0, -PRESS, 0, 0, 0),
+    return ConstraintExplorer(rig.robot, csf, maze_goal(rig), config, contact_wrench=(0, 0, -PRESS, 0, 0, 0),
                               safety=SAFETY)
 
 
@@ -359,6 +384,17 @@ def maze_options(ctx: ExperimentContext, default_layout: str) -> tuple[str, floa
     return layout, cell
 
 
+#: Help text of the maze experiments' ``--set teach_error=`` option.
+TEACH_HELP = f"σ of a person's taught goal point, mm per axis (default {POSITION_ERROR * 1e3:g})"
+
+
+def teach_option(ctx: ExperimentContext, cell: float) -> float:
+    """``--set teach_error`` (mm) as metres, refused in one line if 3σ exceeds the goal radius."""
+    error = ctx.float_option(OPTION, POSITION_ERROR * 1e3) / 1e3
+    check_error(error, GOAL_RADIUS * cell, f"the goal radius of {GOAL_RADIUS:g} cells")
+    return error
+
+
 def check_maze_reach(layout: str, cell: float) -> None:
     """Refuse, before any run, a maze whose cells the stylus cannot reach held as at the start
     (:func:`~tactile_skills.sim.reach.check_maze`: one-line :class:`ConfigError` naming the cells
@@ -370,16 +406,33 @@ def check_maze_reach(layout: str, cell: float) -> None:
     check_maze(Reach(arm), maze, tcp_height_over_floor(arm))
 
 
-def _explore(ctx: ExperimentContext, layout_name: str, cell: float, kappa: int
+def check_goal_taught(rig: MazeRig, discovery: Discovery) -> None:
+    """After a discovery that never reached the goal: refuse, in one line, a taught goal point
+    the stylus passed within half a cell of but never within the goal radius of (the person's
+    error put the goal beside the corridor). A goal point far from everywhere the stylus went
+    may lie behind a gate that stayed shut: that is a result, not bad input."""
+    if discovery.graph.goal is not None or not discovery.traces:
+        return
+    goal = rig.task.goal_point()[:2]
+    nearest = min(float(np.min(np.linalg.norm(t.trajectory.p[:, :2] - goal, axis=1))) for t in discovery.traces)
+    c = rig.layout.cell_size
+    if nearest <= 0.5 * c:
+        raise ConfigError(f"the taught goal point is {nearest * 1e3:.1f} mm from the nearest place the stylus "
+                          f"reached, beyond the goal radius ({GOAL_RADIUS * c * 1e3:g} mm): the teaching error "
+                          f"(--set {OPTION}) is too large")
+
+
+def _explore(ctx: ExperimentContext, layout_name: str, cell: float, kappa: int, teach_error: float
              ) -> tuple[MazeRig, ConstraintExplorer, Discovery, dict[str, Any]]:
     ctx.progress("guiding the stylus to the start", 0.02)
-    rig = build_rig(layout_name, cell, ctx.seed)
+    rig = build_rig(layout_name, cell, ctx.seed, teach_error)
     ctx.film(rig.robot)
     explorer = maze_explorer(rig)
     ctx.progress("discovering the graph on physics", 0.05)
     wall0 = time.perf_counter()
     discovery = discover(explorer, config=maze_discovery_config(cell, kappa))
     wall = time.perf_counter() - wall0
+    check_goal_taught(rig, discovery)
     graded = grade(discovery, rig.layout)
     ends = [t.end.value for t in discovery.traces]
     metrics = {
@@ -399,6 +452,8 @@ def _explore(ctx: ExperimentContext, layout_name: str, cell: float, kappa: int
             "speed_m_s": explorer.config.speed,
         },
         "layout": {"source": rig.layout.source, "cell_size_m": cell, "rows": list(rig.layout.rows)},
+        "task": {**rig.task.to_dict(), "teaching_error_m": float(np.linalg.norm(rig.task.goal_point()[:2]
+                                                                                - rig.layout.goal_xy))},
     }
     return rig, explorer, discovery, metrics
 
@@ -417,7 +472,7 @@ def _discovery_comparisons(m: dict[str, Any]) -> list[Comparison]:
 
 @experiment("maze", "Maze learning on physics: CSF discovery, Q-learning, RL baseline",
             "seed A.3 §3.2–3.4, §4.1, Fig. 5 and Fig. 7 left; Algorithm 1; eq. (1)–(13)",
-            options={"layout": LAYOUT_HELP + " (default seed_maze)", "cell": CELL_HELP,
+            options={"layout": LAYOUT_HELP + " (default seed_maze)", "cell": CELL_HELP, OPTION: TEACH_HELP,
                      "sb3": "the Stable-Baselines3 baseline: auto (not with --quick), on or off"})
 def maze_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     """The stylus explores the seed's maze (A.3 Fig. 6) with the CSF controller until the graph is
@@ -425,7 +480,8 @@ def maze_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     the robot; reinforcement learning that ignores the constraints is run on the same robot for
     comparison."""
     layout_name, cell = maze_options(ctx, "seed_maze")
-    rig, explorer, discovery, metrics = _explore(ctx, layout_name, cell, kappa=0)
+    teach_error = teach_option(ctx, cell)
+    rig, explorer, discovery, metrics = _explore(ctx, layout_name, cell, 0, teach_error)
     graph = discovery.graph
     optimal = optimal_steps(rig.layout)
     ctx.progress("Q-learning on the graph", 0.6)
@@ -459,7 +515,7 @@ def maze_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     deep: BaselineResult | str | None = None
     if sb3 == "on" or (sb3 == "auto" and not ctx.quick):
         ctx.progress("baseline: stable-baselines3 PPO", 0.8)
-        deep = deep_baseline(lambda: _reach_task(layout_name, cell, ctx.seed), ctx.seed,
+        deep = deep_baseline(lambda: _reach_task(layout_name, cell, ctx.seed, teach_error), ctx.seed,
                              budget_steps=2048 if ctx.quick else SB3_BUDGET, test_every=2048,
                              max_length=ROUTE_FACTOR * _route_length(rig.layout))
     if isinstance(deep, BaselineResult):
@@ -509,14 +565,15 @@ def maze_experiment(ctx: ExperimentContext) -> ExperimentOutput:
 @experiment("maze-locked", "Locked maze on physics: the gate opens after the key cell is visited",
             "seed A.3 §3.1, §3.3.1 eq. (10), §4.1 (second maze), Fig. 7 right, §5",
             options={"layout": LAYOUT_HELP + " with a key K and a gate L (default seed_maze_locked)",
-                     "cell": CELL_HELP})
+                     "cell": CELL_HELP, OPTION: TEACH_HELP})
 def maze_locked_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     """The maze's exit is blocked by a gate that opens only once the stylus has pressed on the key
     cell (a touch sensor in the simulator). Discovery with κ = 1 finds the graph; Q-learning with
     κ = 1 states then learns, with the transitions executed on the robot, to visit the key first —
     where the shortest path through the graph runs into the locked gate."""
     layout_name, cell = maze_options(ctx, "seed_maze_locked")
-    rig, explorer, discovery, metrics = _explore(ctx, layout_name, cell, kappa=1)
+    teach_error = teach_option(ctx, cell)
+    rig, explorer, discovery, metrics = _explore(ctx, layout_name, cell, 1, teach_error)
     if rig.gate is None:
         raise ConfigError(f"{rig.layout.source}: the locked maze needs a key 'K' and a gate 'L'")
     gate = rig.gate
@@ -581,9 +638,9 @@ def maze_locked_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     return ExperimentOutput(metrics, comparisons, figures, notes)
 
 
-def _reach_task(layout: str, cell: float, seed: int) -> ReachTask:
-    rig = build_rig(layout, cell, seed)
-    return ReachTask(rig.robot, maze_goal(rig.layout), np.array([0.0, 0.0, -PRESS, 0.0, 0.0, 0.0]),
+def _reach_task(layout: str, cell: float, seed: int, teach_error: float) -> ReachTask:
+    rig = build_rig(layout, cell, seed, teach_error)  # the same seed: the same taught goal
+    return ReachTask(rig.robot, maze_goal(rig), np.array([0.0, 0.0, -PRESS, 0.0, 0.0, 0.0]),
                      ReachConfig(), SAFETY)
 
 
@@ -597,7 +654,7 @@ def _tabular(rig: MazeRig, explorer: ConstraintExplorer, step: float, max_moves:
     """Tabular Q-learning over moves of ``step`` from the start, ``seeds`` seeds of ``budget`` episodes."""
     explorer.reset()
     config = ReachConfig(step=step, move_time=max(0.2, 16.0 * step))
-    task = ReachTask(rig.robot, maze_goal(rig.layout), explorer.contact_wrench, config, SAFETY)
+    task = ReachTask(rig.robot, maze_goal(rig), explorer.contact_wrench, config, SAFETY)
     grid = GridMoves(task)
     optimal = round(_route_length(rig.layout) / step)
     q = TABULAR_Q.model_copy(update={"max_steps": max_moves})
