@@ -4,15 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from conftest import make_robot
 from tactile_skills import loop
 from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.control.reference import Reference
 from tactile_skills.robot.safety import SafetyLayer, SafetyLimits, StopReason, Workspace
-from tactile_skills.robot.state import JOINT_LOWER, JOINT_UPPER, RobotState
+from tactile_skills.robot.state import JOINT_UPPER, RobotState
 from tactile_skills.skills.base import SkillRun
 
 
@@ -143,43 +141,3 @@ def test_the_stop_reason_is_in_the_log() -> None:
     assert result.recording is not None
     assert result.recording.metadata["stop_reason"] == loop.REFERENCE_INVALID
     assert "stiffness" in result.recording.metadata["detail"]
-
-
-class FullChecks(SafetyLayer):
-    """The same layer without the vectorised common path: every tick takes the full checks."""
-
-    def _within_limits(self, state: RobotState, tau: np.ndarray) -> bool:
-        return False
-
-
-@settings(max_examples=300, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), spread=st.sampled_from([0.0, 0.5, 1.0, 1.05, 1.5]))
-def test_common_path_decides_like_the_full_checks(seed: int, spread: float) -> None:
-    """Random states and torques around every limit (inside, at ~the bound, beyond, non-finite):
-    the vectorised common path returns the same torque, stop and counters as the full checks."""
-    rng = np.random.default_rng(seed)
-    limits = SafetyLimits(tcp_speed_limit=0.5, workspace=Workspace(lower=(-0.5, -0.5, 0.0), upper=(0.8, 0.5, 1.0)),
-                          external_force_limit=30.0)
-    fast, full = SafetyLayer(limits), FullChecks(limits)
-    prev = rng.uniform(-5.0, 5.0, 7)
-    fast.reset(prev)
-    full.reset(prev)
-    state = RobotState()
-    lo, hi = JOINT_LOWER + 0.01, JOINT_UPPER - 0.01
-    mid, half = (lo + hi) / 2, (hi - lo) / 2
-    state.q = mid + spread * half * rng.uniform(-1.0, 1.0, 7)
-    state.dq = spread * np.asarray(limits.joint_velocity_limits) * rng.uniform(-1.0, 1.0, 7)
-    state.p = np.array([0.15, 0.0, 0.5]) + spread * np.array([0.65, 0.5, 0.5]) * rng.uniform(-1.0, 1.0, 3)
-    state.twist = spread * rng.uniform(-0.3, 0.3, 6)
-    state.wrench_ext_O = spread * rng.uniform(-20.0, 20.0, 6)
-    state.tau_ext = rng.normal(size=7)
-    tau = prev + spread * rng.uniform(-1.2, 1.2, 7)
-    if rng.uniform() < 0.1:
-        tau[rng.integers(7)] = rng.choice([np.nan, np.inf])
-    if rng.uniform() < 0.1:
-        state.packed[rng.integers(RobotState.N_CORE)] = rng.choice([np.nan, -np.inf])
-    out_fast, stop_fast = fast.check(state, tau)
-    out_full, stop_full = full.check(state, tau)
-    assert stop_fast == stop_full
-    np.testing.assert_array_equal(out_fast, out_full)
-    assert (fast.saturated_ticks, fast.rate_limited_ticks) == (full.saturated_ticks, full.rate_limited_ticks)

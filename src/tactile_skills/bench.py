@@ -7,9 +7,20 @@ resting on the box with 10 N):
 * ``tick_us[controller]`` — the user code of one tick, ``robot.read()`` (state and model
   terms J, M, Λ, Coriolis, wrench estimate) plus ``controller.torque()``, median and p99 over
   ``n`` ticks; ``safety_us`` and ``loop_us`` (read + controller + safety + recording, i.e.
-  everything but the physics) are reported beside it;
+  everything but the physics) are reported beside it, and ``write_us``: ``robot.write()``,
+  the physics step plus the robot-side sensor models that run after it (with a model-based
+  sensing profile, the robot's own inverse dynamics, :mod:`tactile_skills.robot.sensing`);
 * ``realtime_factor[controller]`` — simulated seconds per wall second of the whole loop
-  (physics, controller, safety, recording) running the press demo in contact.
+  (physics, controller, safety, recording) running the press demo in contact;
+* ``read_us[controller]`` — the ``robot.read()`` part of ``tick_us`` (median, p99);
+* ``textbook_us`` — a peer measured in the same run: the textbook numpy operational-space
+  impedance law (:class:`TextbookImpedance`, the way mjctrl-style demos write it), reading the
+  same MuJoCo Panda itself, median and p99;
+* ``ratios`` — the figures the targets are written in, from this run only: each tick against
+  the textbook law and against ``mj_step``, and the safety layer's median (µs);
+* ``compile_s`` — the one-time cost of the compiled kernels (:mod:`tactile_skills.jit`) in a
+  fresh process: ``import_numba``, ``cold`` (an empty cache: compiling) and ``cached`` (the same
+  cache again: loading), in seconds.
 
 Controllers and extra micro-benchmarks register themselves in :data:`TICK_CASES` and
 :data:`EXTRA_BENCHES` so later modules add keys without editing this file's logic.
@@ -17,6 +28,12 @@ Controllers and extra micro-benchmarks register themselves in :data:`TICK_CASES`
 
 from __future__ import annotations
 
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -32,10 +49,12 @@ from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.control.reference import Reference
 from tactile_skills.control.ufic import seed_controller
 from tactile_skills.data import data_path
+from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.log.recorder import Recorder
 from tactile_skills.motion.bench import bench_motion
 from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLayer
+from tactile_skills.robot.state import N_JOINTS
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.skills.press import PressSkill
 
@@ -126,6 +145,115 @@ def bench_mj_step(robot: MujocoRobot, n: int) -> float:
     return round(float(np.median(samples)) / 1e3, 2)
 
 
+class TextbookImpedance:
+    """The peer law: textbook numpy operational-space impedance control of the Panda's TCP.
+
+    Written the way mjctrl-style demos write it, reading MuJoCo itself each tick::
+
+        Λ = (J M⁻¹ Jᵀ)⁻¹,   τ = Jᵀ Λ (K e − D ẋ) + (I − Jᵀ J̄ᵀ) τ₀ + c(q, q̇),   J̄ = M⁻¹ Jᵀ Λ
+
+    with ``e = [p_d − p; 2 log(q_d q̄)]``, ``ẋ = J q̇``, acceleration-level gains ``K`` and
+    ``D = 2 ξ √K``, the posture task ``τ₀ = k_n (q_n − q) − 2 √k_n q̇`` and numpy's
+    ``linalg.inv`` for both inverses (``pinv`` near a singularity). Gravity is compensated by
+    the plant, as for our laws. Only the benchmark uses it.
+    """
+
+    def __init__(self, robot: MujocoRobot, ref: Reference, stiffness: float = 500.0, stiffness_rot: float = 250.0,
+                 damping_ratio: float = 1.0) -> None:
+        self.model, self.data, self.site = robot.model, robot.data, robot.scene.tcp_site
+        self.p_d, self.quat_d, self.q_null = ref.p_d.copy(), ref.quat_d.copy(), ref.q_null.copy()
+        self.kp = np.array([stiffness] * 3 + [stiffness_rot] * 3)
+        self.kd = 2.0 * damping_ratio * np.sqrt(self.kp)
+        self.kn = float(ref.nullspace_stiffness)
+        nv = self.model.nv
+        self.jac = np.zeros((6, nv))
+        self.M_full = np.zeros((nv, nv))
+        self.quat = np.zeros(4)
+        self.quat_conj = np.zeros(4)
+        self.quat_err = np.zeros(4)
+        self.eye = np.eye(N_JOINTS)
+
+    def torque(self) -> FloatArray:
+        m, d, n = self.model, self.data, N_JOINTS
+        mujoco.mj_jacSite(m, d, self.jac[:3], self.jac[3:], self.site)
+        J = self.jac[:, :n]
+        mujoco.mj_fullM(m, d, self.M_full)
+        M_inv = np.linalg.inv(self.M_full[:n, :n])
+        Lambda_inv = J @ M_inv @ J.T
+        if abs(np.linalg.det(Lambda_inv)) >= 1e-2:
+            Lambda = np.linalg.inv(Lambda_inv)
+        else:
+            Lambda = np.linalg.pinv(Lambda_inv, rcond=1e-2)
+        q, dq = d.qpos[:n], d.qvel[:n]
+        e = np.zeros(6)
+        e[:3] = self.p_d - d.site_xpos[self.site]
+        mujoco.mju_mat2Quat(self.quat, d.site_xmat[self.site])
+        mujoco.mju_negQuat(self.quat_conj, self.quat)
+        mujoco.mju_mulQuat(self.quat_err, self.quat_d, self.quat_conj)
+        mujoco.mju_quat2Vel(e[3:], self.quat_err, 1.0)
+        tau = J.T @ Lambda @ (self.kp * e - self.kd * (J @ dq))
+        Jbar = M_inv @ J.T @ Lambda
+        tau0 = self.kn * (self.q_null - q) - 2.0 * math.sqrt(self.kn) * dq
+        tau += (self.eye - J.T @ Jbar.T) @ tau0
+        tau += d.qfrc_bias[:n] - d.qfrc_gravcomp[:n]
+        return tau
+
+
+def bench_textbook(n: int) -> dict[str, float]:
+    """The textbook law holding the contact pose of the press scene: its own reads and law per tick."""
+    robot, ref = contact_robot()
+    peer = TextbookImpedance(robot, ref)
+    samples = np.empty(n, dtype=np.int64)
+    clock = time.perf_counter_ns
+    for i in range(n):
+        t0 = clock()
+        tau = peer.torque()
+        samples[i] = clock() - t0
+        robot.write(tau)
+    return _stats(samples)
+
+
+#: Builds every compiled kernel (run in a fresh process by :func:`bench_compile`).
+_COMPILE_SCRIPT = """
+import json, time
+t0 = time.perf_counter()
+import numba  # noqa: F401
+t1 = time.perf_counter()
+from tactile_skills.bench import build_kernels
+t2 = time.perf_counter()
+build_kernels()
+print(json.dumps([t1 - t0, time.perf_counter() - t2]))
+"""
+
+
+def build_kernels() -> None:
+    """Construct one of each controller and the safety layer, which compiles (or loads) every kernel."""
+    for case in TICK_CASES.values():
+        case.make()
+    SafetyLayer()
+
+
+def bench_compile() -> dict[str, float]:
+    """One-time kernel cost in fresh processes: numba's import, then building every kernel with an
+    empty cache (``cold``: compiling) and again with that cache (``cached``: loading)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        runs = [json.loads(subprocess.run([sys.executable, "-c", _COMPILE_SCRIPT], env=env, check=True,
+                                          capture_output=True, text=True).stdout.splitlines()[-1])
+                for _ in range(2)]
+    return {"import_numba": round(runs[0][0], 3), "cold": round(runs[0][1], 3), "cached": round(runs[1][1], 3)}
+
+
+def _ratios(out: dict[str, Any]) -> dict[str, float]:
+    """The target ratios of this run (medians)."""
+    tick = {name: stats["median"] for name, stats in out["tick_us"].items()}
+    ratios = {f"{name}_tick/mj_step": round(t / out["mj_step_us"], 3) for name, t in tick.items()}
+    ratios["impedance_tick/textbook"] = round(tick["impedance"] / out["textbook_us"]["median"], 3)
+    ratios["impedance_read/tick"] = round(out["read_us"]["impedance"]["median"] / tick["impedance"], 3)
+    ratios["safety_median_us"] = out["safety_us"]["impedance"]["median"]
+    return ratios
+
+
 def bench_tick(case: TickCase, n: int) -> dict[str, Any]:
     robot, ref = contact_robot()
     case.prepare(ref)
@@ -136,12 +264,15 @@ def bench_tick(case: TickCase, n: int) -> dict[str, Any]:
     controller.reset(state)
     safety.reset(state.tau_cmd)
     tick = np.empty(n, dtype=np.int64)
+    read = np.empty(n, dtype=np.int64)
     safe = np.empty(n, dtype=np.int64)
     user = np.empty(n, dtype=np.int64)
+    write = np.empty(n, dtype=np.int64)
     clock = time.perf_counter_ns
     for i in range(n):
         t0 = clock()
         state = robot.read()
+        read[i] = clock() - t0
         tau = controller.torque(state, ref)
         t1 = clock()
         out, _ = safety.check(state, tau)
@@ -149,10 +280,12 @@ def bench_tick(case: TickCase, n: int) -> dict[str, Any]:
         recorder.record(state, ref, tau, out, controller.signals)
         t3 = clock()
         robot.write(out)
+        write[i] = clock() - t3
         tick[i] = t1 - t0
         safe[i] = t2 - t1
         user[i] = t3 - t0
-    return {"tick": _stats(tick), "safety": _stats(safe), "loop": _stats(user)}
+    return {"tick": _stats(tick), "read": _stats(read), "safety": _stats(safe), "loop": _stats(user),
+            "write": _stats(write)}
 
 
 def bench_realtime(case: TickCase, duration: float) -> float:
@@ -168,16 +301,23 @@ def run_bench(n: int = 10000, progress: Callable[[str], None] | None = None) -> 
     say("mj_step")
     robot, _ = contact_robot()
     out: dict[str, Any] = {"mj_step_us": bench_mj_step(robot, n), "tick_us": {}, "safety_us": {}, "loop_us": {},
-                           "realtime_factor": {}, "ticks": n}
+                           "write_us": {}, "read_us": {}, "realtime_factor": {}, "ticks": n}
+    say("textbook law")
+    out["textbook_us"] = bench_textbook(n)
     for name, case in TICK_CASES.items():
         say(f"tick: {name}")
         ticks = bench_tick(case, n)
         out["tick_us"][name] = ticks["tick"]
         out["safety_us"][name] = ticks["safety"]
         out["loop_us"][name] = ticks["loop"]
+        out["write_us"][name] = ticks["write"]
+        out["read_us"][name] = ticks["read"]
         say(f"realtime factor: {name}")
         out["realtime_factor"][name] = bench_realtime(case, 3.0)
     for name, fn in EXTRA_BENCHES.items():
         say(name)
         out.update(fn(n))
+    out["ratios"] = _ratios(out)
+    say("compile cost")
+    out["compile_s"] = bench_compile()
     return out

@@ -76,8 +76,9 @@ from the motor-side torque measurement) does not apply to libfranka's torque int
 Franka firmware takes the link-side torque command ``u`` and does the joint torque control
 itself, so ``u`` of eq. (6) is what this controller returns.
 
-Allocation-light: per tick only small numpy calls into preallocated buffers and scalar
-arithmetic.
+Per tick: the tangent sampling of the FS frames in Python (a few comparisons, a filter update
+only when a sample spacing has been covered), then the law itself as one compiled kernel
+(:func:`tactile_skills.control.kernels.csf_kernel`).
 """
 
 from __future__ import annotations
@@ -91,7 +92,8 @@ from tactile_skills.config import Config
 from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.control.reference import Reference
 from tactile_skills.geometry.frenet import FrenetConfig, FrenetFrames, ModifiedFrenetFrame, TangentFilterConfig
-from tactile_skills.geometry.rotations import FloatArray, rotation_error_into
+from tactile_skills.geometry.rotations import FloatArray
+from tactile_skills.packed import Packed, PackedRecord, PackedScalar
 from tactile_skills.robot.state import RobotState
 
 #: Seed A.3 §4: CSF gain along the tangent, translation (N/m) and rotation (N·m/rad).
@@ -140,6 +142,31 @@ class CSFConfig(Config):
     max_turn_deg: float = Field(100.0, gt=0.0, le=180.0)
 
 
+class CSFBuffer(PackedRecord):
+    """One CSF controller's gains, state and per-tick terms, as its kernel reads them.
+
+    Per part (``_p`` translation, ``_o`` rotation): ``follow`` (1.0 or 0.0), ``k``, ``k_n``
+    (transverse) and ``e_max``. State: ``t_prev`` (s), the lags and tangential speeds. Per
+    tick: the probing wrench ``probe`` (FS frames), the commanded task ``wrench`` (``O``) and
+    the reference pose error ``err`` of the part being computed.
+    """
+
+    follow_p = PackedScalar(1.0)
+    k_p = PackedScalar()
+    k_n_p = PackedScalar()
+    e_max_p = PackedScalar()
+    follow_o = PackedScalar(1.0)
+    k_o = PackedScalar()
+    k_n_o = PackedScalar()
+    e_max_o = PackedScalar()
+    t_prev = PackedScalar()
+    lag = Packed(2)
+    speed = Packed(2)
+    probe = Packed(6)
+    wrench = Packed(6)
+    err = Packed(3)
+
+
 class CSFController:
     """The CSF law of the module docstring, under the tick contract.
 
@@ -178,28 +205,29 @@ class CSFController:
     )
 
     def __init__(self, config: CSFConfig | None = None, nullspace: bool = True) -> None:
-        self.config = config or CSFConfig()
+        from tactile_skills.control.kernels import csf_kernel  # numba: only once a law is built
+
+        self.config = cfg = config or CSFConfig()
+        self._torque = csf_kernel()
         self.impedance = CartesianImpedance(nullspace)
         self.frames = FrenetFrames(self.config.frenet)
+        tr, rot = cfg.translation, cfg.rotation
+        self.buffer = b = CSFBuffer(follow_p=float(tr.follow), k_p=tr.stiffness, k_n_p=tr.transverse_stiffness,
+                                    e_max_p=tr.max_lag, follow_o=float(rot.follow), k_o=rot.stiffness,
+                                    k_n_o=rot.transverse_stiffness, e_max_o=rot.max_lag)
+        self._buf = b.packed
         #: tangential lags ``e_t`` (m) and (rad) of the last tick
-        self.lag = [0.0, 0.0]
+        self.lag = b.lag
         #: speeds along the tangents ``t_pᵀ ṗ`` (m/s) and ``t_oᵀ ω`` (rad/s) of the last tick
-        self.speed = [0.0, 0.0]
+        self.speed = b.speed
         self._started = False
-        self._t_prev = 0.0
         self._cos_turn = math.cos(math.radians(self.config.max_turn_deg))
         self._sampled_p = np.zeros(3)
         self._sampled_q = np.array([1.0, 0.0, 0.0, 0.0])
-        self._wrench = np.zeros(6)
-        self._probe = [0.0] * 6
-        self._err = np.zeros(3)
-        self._lam3 = np.zeros(3)
-        self._t33 = np.zeros((3, 3))
-        self._scratch = np.zeros(8)
+        self._wrench = b.wrench
+        self._probe = b.probe
         self._signals = np.zeros(len(self.signal_names))
-        cfg = self.config
-        self._need_err = (not cfg.translation.follow or cfg.translation.transverse_stiffness > 0.0,
-                          not cfg.rotation.follow or cfg.rotation.transverse_stiffness > 0.0)
+        self._imp_buf, self._tau = self.impedance.terms.packed, self.impedance.terms.tau
 
     @property
     def signals(self) -> FloatArray:
@@ -221,10 +249,10 @@ class CSFController:
     def reset(self, state: RobotState) -> None:
         """Start a new path at ``state``; the first :meth:`torque` seeds the tangents."""
         self.impedance.reset(state)
-        self.lag[:] = (0.0, 0.0)
-        self.speed[:] = (0.0, 0.0)
+        self.lag[:] = 0.0
+        self.speed[:] = 0.0
         self._started = False
-        self._t_prev = state.t
+        self.buffer.t_prev = state.t
 
     def torque(self, state: RobotState, ref: Reference) -> FloatArray:
         twist = ref.twist_d
@@ -236,34 +264,10 @@ class CSFController:
             self._sampled_p[:] = state.p
             self._sampled_q[:] = state.quat
             self._started = True
-        dt = state.t - self._t_prev
-        self._t_prev = state.t
-        cfg = self.config
-        tw = twist.tolist()
-        vel = state.twist.tolist()
-        probe = ref.wrench_d.tolist()
-        self._probe = probe
-        lam = state.Lambda
-        diag = lam.diagonal().tolist()
-        err = self._err
-        if self._need_err[0]:
-            np.subtract(ref.p_d, state.p, out=err)
-        part = cfg.translation
-        if part.follow:
-            lin = self._follow(0, part, self.frames.R_p, vel[:3], lam[:3, :3], _norm(tw[:3]), probe[:3], dt)
-        else:
-            lin = _hold(part, vel[:3], tw[:3], diag[:3], err.tolist())
-        if self._need_err[1]:
-            rotation_error_into(err, ref.quat_d, state.quat, self._scratch)
-        part = cfg.rotation
-        if part.follow:
-            ang = self._follow(1, part, self.frames.R_o, vel[3:], lam[3:, 3:], _norm(tw[3:]), probe[3:], dt)
-        else:
-            ang = _hold(part, vel[3:], tw[3:], diag[3:], err.tolist())
-        w = self._wrench
-        w[:] = (*lin, *ang)
-        w += ref.wrench_ff
-        return self.impedance.joint_torque(state, ref, w)
+        f = self.frames
+        self._torque(state.packed, state.J, state.M_inv_JT, state.Lambda, state.coriolis, ref.packed, f.R_p, f.R_o,
+                     self._imp_buf, self._buf, self.impedance.nullspace)
+        return self._tau
 
     def _sample(self, p: FloatArray, q: FloatArray) -> None:
         """Feed the tangent filters a sample of each part that moved a sample spacing (turn-guarded)."""
@@ -279,49 +283,6 @@ class CSFController:
         if 2.0 * math.acos(min(abs(w0 * r0 + w1 * r1 + w2 * r2 + w3 * r3), 1.0)) >= self.config.sample_angle:
             self._sampled_q[:] = q
             _guarded(f.frame_o, f.orientation.update(q), self._cos_turn)
-
-    def _follow(self, i: int, part: CSFPart, R: FloatArray, v: list[float], lam: FloatArray, v_d: float,
-                probe: list[float], dt: float) -> tuple[float, float, float]:
-        """Eq. (7)/(8) with the lag of the module docstring for part ``i`` (0 translation, 1 rotation).
-
-        ``R`` the FS frame, ``v`` the measured velocity, ``lam`` the part's block of ``Λ``,
-        ``v_d`` the desired speed, ``probe`` the probing wrench in the FS frame. Returns the
-        part's task wrench in ``O``; ``self._err`` holds the reference pose error if needed.
-        """
-        t33 = self._t33
-        np.dot(lam, R, out=t33)
-        np.multiply(t33, R, out=t33)
-        np.add.reduce(t33, axis=0, out=self._lam3)
-        l_t, l_n, l_b = self._lam3.tolist()
-        (t0, n0, b0), (t1, n1, b1), (t2, n2, b2) = R.tolist()
-        v0, v1, v2 = v
-        v_t = t0 * v0 + t1 * v1 + t2 * v2
-        v_n = n0 * v0 + n1 * v1 + n2 * v2
-        v_b = b0 * v0 + b1 * v1 + b2 * v2
-        k = part.stiffness
-        k_n = part.transverse_stiffness
-        e_max = part.max_lag
-        lag = min(max(self.lag[i] + (v_d - v_t) * dt, -e_max), e_max)
-        self.lag[i] = lag
-        self.speed[i] = v_t
-        f_t, f_n, f_b = probe
-        g0 = k * lag + 2.0 * math.sqrt(l_t + k) * (v_d - v_t) + f_t
-        g1 = f_n - 2.0 * math.sqrt(l_n + k_n) * v_n
-        g2 = f_b - 2.0 * math.sqrt(l_b + k_n) * v_b
-        if k_n > 0.0:
-            e0, e1, e2 = self._err.tolist()
-            g1 += k_n * (n0 * e0 + n1 * e1 + n2 * e2)
-            g2 += k_n * (b0 * e0 + b1 * e1 + b2 * e2)
-        return (t0 * g0 + n0 * g1 + b0 * g2, t1 * g0 + n1 * g1 + b1 * g2, t2 * g0 + n2 * g1 + b2 * g2)
-
-
-def _hold(part: CSFPart, v: list[float], v_d: list[float], lam: list[float], err: list[float]
-          ) -> tuple[float, float, float]:
-    """Isotropic impedance about the reference pose: ``k e + d (v_d − v)``, ``d_i = 2√(Λ_ii + k)``."""
-    k = part.stiffness
-    return (k * err[0] + 2.0 * math.sqrt(lam[0] + k) * (v_d[0] - v[0]),
-            k * err[1] + 2.0 * math.sqrt(lam[1] + k) * (v_d[1] - v[1]),
-            k * err[2] + 2.0 * math.sqrt(lam[2] + k) * (v_d[2] - v[2]))
 
 
 def _guarded(frame: ModifiedFrenetFrame, tangent: FloatArray, cos_turn: float) -> None:

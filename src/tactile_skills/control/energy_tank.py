@@ -25,6 +25,7 @@ from __future__ import annotations
 from pydantic import PositiveFloat, model_validator
 
 from tactile_skills.config import Config
+from tactile_skills.packed import PackedRecord, PackedScalar
 
 
 class EnergyTankConfig(Config):
@@ -49,8 +50,21 @@ class EnergyTankConfig(Config):
         return self
 
 
+class TankBuffer(PackedRecord):
+    """The tank as the kernels read it: its limits, then ``energy`` and ``scale``."""
+
+    minimum = PackedScalar(0.1)
+    maximum = PackedScalar(5.0)
+    energy = PackedScalar(2.0)
+    scale = PackedScalar(1.0)
+
+
 class EnergyTank:
     """The discrete energy tank of the module docstring.
+
+    A thin shell over the kernel of :mod:`tactile_skills.control.kernels`; the state lives in
+    :attr:`buffer` (which :class:`~tactile_skills.control.ufic.UnifiedForceImpedance` advances in
+    its own kernel).
 
     Attributes:
         energy: current tank energy ``T`` (J).
@@ -58,13 +72,25 @@ class EnergyTank:
     """
 
     def __init__(self, config: EnergyTankConfig | None = None) -> None:
+        from tactile_skills.control.kernels import tank_kernel  # numba: only once a law is built
+
         self.config = config or EnergyTankConfig()
-        self.energy = self.config.initial
-        self.scale = 1.0
+        self._step = tank_kernel()
+        self.buffer = TankBuffer(minimum=self.config.minimum, maximum=self.config.maximum)
+        self._buf = self.buffer.packed
+        self.reset()
+
+    @property
+    def energy(self) -> float:
+        return self.buffer.energy
+
+    @property
+    def scale(self) -> float:
+        return self.buffer.scale
 
     def reset(self) -> None:
-        self.energy = self.config.initial
-        self.scale = 1.0
+        self.buffer.energy = self.config.initial
+        self.buffer.scale = 1.0
 
     def step(self, p_dissipated: float, p_force: float, dt: float) -> float:
         """Book one tick; return the scale ``β ∈ [0, 1]`` to apply to the force term.
@@ -74,14 +100,4 @@ class EnergyTank:
             p_force: ``ẋᵀ f_frc`` (W), the power the unscaled force term would inject.
             dt: tick length (s).
         """
-        cfg = self.config
-        refill = max(p_dissipated, 0.0) if self.energy <= cfg.maximum else 0.0
-        budget = self.energy + dt * refill - cfg.minimum
-        cost = dt * p_force
-        if cost <= budget:
-            self.scale = 1.0
-        else:
-            self.scale = max(budget, 0.0) / cost
-        # Energy above T_max (returned by the environment) is dropped, i.e. dissipated: passive.
-        self.energy = min(self.energy + dt * refill - self.scale * cost, cfg.maximum)
-        return self.scale
+        return float(self._step(self._buf, p_dissipated, p_force, dt))

@@ -18,13 +18,12 @@ filter (``derivative_cutoff_hz``); the seed's ``K_d = 0``.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat
 
 from tactile_skills.config import Config
 from tactile_skills.geometry.rotations import FloatArray
+from tactile_skills.packed import Packed, PackedRecord, PackedScalar
 
 Vec6 = tuple[float, float, float, float, float, float]
 NonNeg6 = tuple[NonNegativeFloat, NonNegativeFloat, NonNegativeFloat, NonNegativeFloat, NonNegativeFloat,
@@ -47,55 +46,65 @@ class ForcePIDConfig(Config):
     derivative_cutoff_hz: PositiveFloat = Field(50.0, le=500.0)
 
 
+class PIDBuffer(PackedRecord):
+    """The force PID as the kernels read it: gains, then the state (``primed`` 1.0 or 0.0)."""
+
+    kp = Packed(6)
+    ki = Packed(6)
+    kd = Packed(6)
+    limit = Packed(6)
+    cutoff_hz = PackedScalar(50.0)
+    use_derivative = PackedScalar()
+    integral = Packed(6)
+    error = Packed(6)
+    output = Packed(6)
+    prev_error = Packed(6)
+    derivative = Packed(6)
+    primed = PackedScalar()
+
+
 class ForcePID:
-    """The PID of the module docstring; ``update`` returns ``f_frc^ee`` in the task frame."""
+    """The PID of the module docstring; ``update`` returns ``f_frc^ee`` in the task frame.
+
+    A thin shell over the kernel of :mod:`tactile_skills.control.kernels`; gains and state live in
+    :attr:`buffer` (which :class:`~tactile_skills.control.ufic.UnifiedForceImpedance` advances in
+    its own kernel).
+    """
 
     def __init__(self, config: ForcePIDConfig | None = None) -> None:
-        self.config = config or ForcePIDConfig()
-        c = self.config
-        self.kp = np.asarray(c.kp, dtype=float)
-        self.ki = np.asarray(c.ki, dtype=float)
-        self.kd = np.asarray(c.kd, dtype=float)
-        self.limit = np.asarray(c.integral_limit, dtype=float)
-        self.use_derivative = bool(self.kd.any())
+        from tactile_skills.control.kernels import pid_kernel  # numba: only once a law is built
+
+        self.config = c = config or ForcePIDConfig()
+        self._update = pid_kernel()
+        b = self.buffer = PIDBuffer(kp=c.kp, ki=c.ki, kd=c.kd, limit=c.integral_limit,
+                                    cutoff_hz=c.derivative_cutoff_hz, use_derivative=float(any(c.kd)))
+        self._buf = b.packed
+        self.kp, self.ki, self.kd, self.limit = b.kp, b.ki, b.kd, b.limit
         #: the integral term ``K_i ∫ f̃`` (N, N·m), ``(6,)``.
-        self.integral = np.zeros(6)
-        self.error = np.zeros(6)
-        self.output = np.zeros(6)
-        self._prev_error = np.zeros(6)
-        self._derivative = np.zeros(6)
-        self._tmp = np.zeros(6)
-        self._primed = False
+        self.integral = b.integral
+        self.error = b.error
+        self.output = b.output
+
+    @property
+    def use_derivative(self) -> bool:
+        """Whether the derivative term runs (any ``kd`` non-zero at construction)."""
+        return self.buffer.use_derivative != 0.0
+
+    @use_derivative.setter
+    def use_derivative(self, value: bool) -> None:
+        self.buffer.use_derivative = float(value)
 
     def reset(self) -> None:
-        self.integral[:] = 0.0
-        self._derivative[:] = 0.0
-        self._primed = False
+        b = self.buffer
+        b.integral[:] = 0.0
+        b.derivative[:] = 0.0
+        b.primed = 0.0
 
     def update(self, f_d: FloatArray, wrench_ext: FloatArray, dt: float, integrate: bool = True) -> FloatArray:
         """One tick: ``f_d`` and ``wrench_ext`` in the task frame; returns ``f_frc^ee`` (a reused buffer)."""
-        e = self.error
-        np.add(f_d, wrench_ext, out=e)
-        if integrate:
-            np.multiply(self.ki, e, out=self._tmp)
-            self._tmp *= dt
-            self.integral += self._tmp
-            np.minimum(self.integral, self.limit, out=self.integral)
-            np.maximum(self.integral, -self.limit, out=self.integral)
-        out = self.output
-        np.multiply(self.kp, e, out=out)
-        out += f_d
-        out += self.integral
-        if self.use_derivative:
-            if self._primed:
-                a = 1.0 - math.exp(-2.0 * math.pi * self.config.derivative_cutoff_hz * dt)
-                np.subtract(e, self._prev_error, out=self._tmp)
-                self._tmp /= dt
-                self._tmp -= self._derivative
-                self._tmp *= a
-                self._derivative += self._tmp
-            np.multiply(self.kd, self._derivative, out=self._tmp)
-            out += self._tmp
-            self._prev_error[:] = e
-            self._primed = True
-        return out
+        try:
+            self._update(self._buf, f_d, wrench_ext, dt, integrate)
+        except TypeError:  # not float64 arrays: convert once, the kernel takes only those
+            self._update(self._buf, np.asarray(f_d, dtype=np.float64), np.asarray(wrench_ext, dtype=np.float64),
+                         dt, integrate)
+        return self.output

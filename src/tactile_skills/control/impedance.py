@@ -23,38 +23,70 @@ Gravity is not added: the backend compensates it.
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from tactile_skills.control.reference import Reference
-from tactile_skills.geometry.rotations import FloatArray, rotation_error_into
+from tactile_skills.geometry.rotations import FloatArray
+from tactile_skills.packed import Packed, PackedRecord
 from tactile_skills.robot.state import N_JOINTS, RobotState
+
+if TYPE_CHECKING:
+    from tactile_skills.control.kernels import ImpedanceKernels
+
+
+class ImpedanceTerms(PackedRecord):
+    """The results of one impedance tick, in the one buffer the kernels write.
+
+    Attributes:
+        wrench: the commanded task wrench (the controller's ``signals``), ``(6,)``.
+        pose_error: ``x̃`` (m, rad), ``(6,)``.
+        velocity_error: ``ẋ_d − ẋ``, ``(6,)``.
+        damping: the diagonal of ``D`` (N·s/m, N·m·s/rad), ``(6,)``.
+        damping_wrench: ``D (ẋ_d − ẋ)``, ``(6,)``.
+        tau: the joint torque (N·m), ``(7,)``.
+        tau0: the posture torque ``τ₀`` before the projection, ``(7,)``.
+        a: ``(M⁻¹Jᵀ)ᵀ τ₀``, ``(6,)``.
+        jbar_tau0: ``J̄ᵀ τ₀ = Λ a``, the part of ``τ₀`` the projection removes, ``(6,)``.
+    """
+
+    wrench = Packed(6)
+    pose_error = Packed(6)
+    velocity_error = Packed(6)
+    damping = Packed(6)
+    damping_wrench = Packed(6)
+    tau = Packed(N_JOINTS)
+    tau0 = Packed(N_JOINTS)
+    a = Packed(6)
+    jbar_tau0 = Packed(6)
 
 
 class CartesianImpedance:
-    """The impedance law of the module docstring. ``signals``: the commanded task wrench."""
+    """The impedance law of the module docstring. ``signals``: the commanded task wrench.
+
+    A thin shell over the compiled kernels of :mod:`tactile_skills.control.kernels` (compiled,
+    or loaded from numba's cache, when the first controller is constructed).
+    """
 
     name = "impedance"
     signal_names = ("f_cmd_x", "f_cmd_y", "f_cmd_z", "m_cmd_x", "m_cmd_y", "m_cmd_z")
 
     def __init__(self, nullspace: bool = True) -> None:
+        from tactile_skills.control.kernels import impedance_kernels  # numba: only once a law is built
+
+        self._kernels: ImpedanceKernels = impedance_kernels()
         self.nullspace = nullspace
-        self.signals = np.zeros(6)
+        self.terms = ImpedanceTerms()
+        self._buf = self.terms.packed
+        self.signals = self.terms.wrench
         #: pose error x̃ of the last tick (m, rad), ``(6,)``.
-        self.pose_error = np.zeros(6)
+        self.pose_error = self.terms.pose_error
         #: velocity error ẋ_d − ẋ of the last tick, ``(6,)``.
-        self.velocity_error = np.zeros(6)
+        self.velocity_error = self.terms.velocity_error
         #: diagonal of the damping ``D`` of the last tick (N·s/m, N·m·s/rad), ``(6,)``.
-        self.damping = np.zeros(6)
+        self.damping = self.terms.damping
         #: damping wrench ``D (ẋ_d − ẋ)`` of the last tick, ``(6,)``.
-        self.damping_wrench = np.zeros(6)
-        self._w_null = np.zeros(6)
-        self._tmp6 = np.zeros(6)
-        self._scratch = np.zeros(8)
-        self._tau = np.zeros(N_JOINTS)
-        self._tau0 = np.zeros(N_JOINTS)
-        self._tmp7 = np.zeros(N_JOINTS)
+        self.damping_wrench = self.terms.damping_wrench
+        self._tau = self.terms.tau
 
     def reset(self, state: RobotState) -> None:
         self.pose_error[:] = 0.0
@@ -63,49 +95,23 @@ class CartesianImpedance:
     def impedance_wrench(self, state: RobotState, ref: Reference, stiffness: FloatArray, out: FloatArray) -> FloatArray:
         """``K x̃ + D (ẋ_d − ẋ) + Λ ẍ_d`` for the given stiffness ``(6,)``, into ``out``.
 
-        Also refreshes :attr:`pose_error` and :attr:`velocity_error`.
+        Also refreshes :attr:`pose_error`, :attr:`velocity_error`, :attr:`damping` and
+        :attr:`damping_wrench`. ``stiffness`` and ``out`` are contiguous float arrays.
         """
-        e = self.pose_error
-        np.subtract(ref.p_d, state.p, out=e[:3])
-        rotation_error_into(e[3:], ref.quat_d, state.quat, self._scratch)
-        np.subtract(ref.twist_d, state.twist, out=self.velocity_error)
-        d = self.damping
-        np.multiply(stiffness, state.Lambda.diagonal(), out=d)
-        np.sqrt(d, out=d)
-        d *= ref.damping_ratio
-        d *= 2.0
-        np.multiply(stiffness, e, out=out)
-        np.multiply(d, self.velocity_error, out=self.damping_wrench)
-        out += self.damping_wrench
-        np.dot(state.Lambda, ref.accel_d, out=self._tmp6)
-        out += self._tmp6
+        self._kernels.wrench(state.packed, state.Lambda, ref.packed, stiffness, self._buf, out)
         return out
 
     def joint_torque(self, state: RobotState, ref: Reference, wrench: FloatArray) -> FloatArray:
         """``Jᵀ wrench + c(q, q̇) + (I − Jᵀ J̄ᵀ) τ₀`` into the controller's buffer.
 
         The nullspace term is folded into the task wrench, ``Jᵀ (wrench − Λ (M⁻¹Jᵀ)ᵀ τ₀) + τ₀``,
-        which saves two matrix products per tick. ``wrench`` is not modified.
+        which saves two matrix products per tick. ``wrench`` (contiguous) is not modified.
         """
-        tau = self._tau
-        k = ref.nullspace_stiffness
-        if self.nullspace and k > 0.0:
-            t0 = self._tau0
-            np.subtract(ref.q_null, state.q, out=t0)
-            t0 *= k
-            np.multiply(state.dq, 2.0 * math.sqrt(k), out=self._tmp7)
-            t0 -= self._tmp7
-            np.dot(state.M_inv_JT.T, t0, out=self._tmp6)
-            np.dot(state.Lambda, self._tmp6, out=self._w_null)
-            np.subtract(wrench, self._w_null, out=self._w_null)
-            np.dot(state.J.T, self._w_null, out=tau)
-            tau += t0
-        else:
-            np.dot(state.J.T, wrench, out=tau)
-        tau += state.coriolis
-        return tau
+        self._kernels.joint_torque(state.packed, state.J, state.M_inv_JT, state.Lambda, state.coriolis,
+                                   ref.packed, wrench, self.nullspace, self._buf)
+        return self._tau
 
     def torque(self, state: RobotState, ref: Reference) -> FloatArray:
-        w = self.impedance_wrench(state, ref, ref.stiffness, self.signals)
-        w += ref.wrench_ff
-        return self.joint_torque(state, ref, w)
+        self._kernels.torque(state.packed, state.J, state.M_inv_JT, state.Lambda, state.coriolis,
+                             ref.packed, self.nullspace, self._buf)
+        return self._tau

@@ -54,40 +54,44 @@ enforced when ``guard`` is on: ``ρ̇_imp ≤ 0`` whenever ``|x̃|`` exceeds ``g
 
 from __future__ import annotations
 
-import math
 from typing import Literal
 
-import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat, field_validator
 
 from tactile_skills.config import Config
 from tactile_skills.geometry.rotations import FloatArray
+from tactile_skills.packed import PackedRecord, PackedScalar
+
+# The math lives in the compiled helpers of tactile_skills.control.kernels (imported on first use,
+# so importing this module does not load numba); these functions call them.
 
 
 def cosine_step(u: float) -> float:
     """``1`` for ``u ≤ 0``, ``½ (1 + cos(π u))`` on ``(0, 1]``, ``0`` beyond: the seed's smooth switch."""
-    if u <= 0.0:
-        return 1.0
-    if u >= 1.0:
-        return 0.0
-    return 0.5 * (1.0 + math.cos(math.pi * u))
+    from tactile_skills.control import kernels
+
+    return float(kernels.cosine_step(float(u)))
 
 
 def pre_contact_shaping(x_c_err_z: float, x_min: float, delta_pc: float) -> float:
     """``ρ_pc`` of A.2 eq. (13); ``x_c_err_z = x_c,z − x_z`` (m)."""
-    return cosine_step((x_min - x_c_err_z) / delta_pc)
+    from tactile_skills.control import kernels
+
+    return float(kernels.pre_contact_shaping(float(x_c_err_z), float(x_min), float(delta_pc)))
 
 
 def contact_shaping(alignment: float, s_min: float, delta_c: float) -> float:
     """``ρ_c`` of A.2 eq. (14); ``alignment = f_dᵀ (x − x_c)`` (N·m), see the module docstring."""
-    return cosine_step((alignment - s_min) / delta_c)
+    from tactile_skills.control import kernels
+
+    return float(kernels.contact_shaping(float(alignment), float(s_min), float(delta_c)))
 
 
 def deviation_shaping(error_along_force: float, delta_frc: float) -> float:
     """Contact-loss shaping of A.1 eq. (9) / A.5 eq. (7); ``error_along_force = f̂_dᵀ (x_d − x)`` (m)."""
-    if error_along_force >= 0.0:
-        return 1.0
-    return cosine_step(-error_along_force / delta_frc)
+    from tactile_skills.control import kernels
+
+    return float(kernels.deviation_shaping(float(error_along_force), float(delta_frc)))
 
 
 class ImpedanceShapingConfig(Config):
@@ -121,8 +125,35 @@ class ImpedanceShapingConfig(Config):
         return v
 
 
+class ShapingBuffer(PackedRecord):
+    """The ``ρ_imp`` dynamics as the kernels read them: the configuration, then the state.
+
+    ``metric`` and ``guard`` are 1.0 or 0.0.
+    """
+
+    metric = PackedScalar(1.0)
+    s_t = PackedScalar(0.001)
+    s_max = PackedScalar(14.0)
+    rho_min = PackedScalar(0.02)
+    rate = PackedScalar(1.0)
+    guard = PackedScalar(1.0)
+    guard_tolerance = PackedScalar(1e-3)
+    rho = PackedScalar(1.0)
+    S = PackedScalar()
+    h = PackedScalar(1.0)
+
+    @classmethod
+    def of(cls, cfg: ImpedanceShapingConfig) -> ShapingBuffer:
+        return cls(metric=float(cfg.form == "metric"), s_t=cfg.s_t, s_max=cfg.s_max, rho_min=cfg.rho_min,
+                   rate=cfg.rate, guard=float(cfg.guard), guard_tolerance=cfg.guard_tolerance, rho=cfg.rho0)
+
+
 class ImpedanceShaping:
     """The ``ρ_imp`` dynamics of the module docstring, advanced once per tick.
+
+    A thin shell over the kernels of :mod:`tactile_skills.control.kernels`; its state lives in
+    :attr:`buffer` (which :class:`~tactile_skills.control.ufic.UnifiedForceImpedance` advances in
+    its own kernel).
 
     Attributes:
         rho: the current ``ρ_imp`` ∈ [0, 1].
@@ -131,49 +162,50 @@ class ImpedanceShaping:
     """
 
     def __init__(self, config: ImpedanceShapingConfig | None = None) -> None:
+        from tactile_skills.control.kernels import shaping_kernels  # numba: only once a law is built
+
         self.config = config or ImpedanceShapingConfig()
-        self.rho = self.config.rho0
-        self.S = 0.0
-        self.h = 1.0
-        self._tmp = np.zeros(6)
+        self._kernels = shaping_kernels()
+        self.buffer = ShapingBuffer.of(self.config)
+        self._buf = self.buffer.packed
+
+    @property
+    def rho(self) -> float:
+        return self.buffer.rho
+
+    @rho.setter
+    def rho(self, value: float) -> None:
+        self.buffer.rho = value
+
+    @property
+    def S(self) -> float:
+        return self.buffer.S
+
+    @property
+    def h(self) -> float:
+        return self.buffer.h
 
     def reset(self) -> None:
-        self.rho = self.config.rho0
-        self.S = 0.0
-        self.h = 1.0
+        self.buffer.rho = self.config.rho0
+        self.buffer.S = 0.0
+        self.buffer.h = 1.0
 
     def metric(self, wrench_ext: FloatArray, pose_error: FloatArray) -> float:
         """``S = |f_extᵀ x̃|`` (N·m), A.2 eq. (4)."""
-        return abs(float(np.dot(wrench_ext, pose_error)))
+        return float(self._kernels.metric(wrench_ext, pose_error))
 
     def energy(self, Lambda: FloatArray, velocity_error: FloatArray, stiffness: FloatArray,
                pose_error: FloatArray) -> float:
         """``S = ½ ẋ̃ᵀ Λ ẋ̃ + ½ x̃ᵀ K_C x̃`` (J), A.1 eq. (11) with ``M_C = Λ``."""
-        np.dot(Lambda, velocity_error, out=self._tmp)
-        kinetic = float(np.dot(velocity_error, self._tmp))
-        np.multiply(stiffness, pose_error, out=self._tmp)
-        return 0.5 * kinetic + 0.5 * float(np.dot(pose_error, self._tmp))
+        return float(self._kernels.energy(Lambda, velocity_error, stiffness, pose_error))
 
     def would_rise(self, S: float) -> bool:
         """Whether the dynamics would raise ``ρ_imp`` for metric ``S`` if the guard allowed it."""
-        cfg = self.config
-        h = 1.0 - S / cfg.s_t if cfg.form == "metric" else (cfg.s_max - S) / cfg.s_max
-        return self.rho < 1.0 and h * self.rho + cfg.rho_min > 0.0
+        return bool(self._kernels.would_rise(self._buf, S))
 
     def step(self, S: float, error_norm: float, dt: float) -> float:
         """Advance ``ρ_imp`` by one tick given the metric ``S`` and ``|x̃|``; return it."""
-        cfg = self.config
-        self.S = S
-        self.h = 1.0 - S / cfg.s_t if cfg.form == "metric" else (cfg.s_max - S) / cfg.s_max
-        rho_dot = self.h * self.rho + cfg.rho_min
-        if self.rho >= 1.0:
-            rho_dot = min(rho_dot, 0.0)
-        elif self.rho <= 0.0:
-            rho_dot = max(rho_dot, 0.0)
-        if cfg.guard and error_norm > cfg.guard_tolerance:
-            rho_dot = min(rho_dot, 0.0)
-        self.rho = min(max(self.rho + cfg.rate * rho_dot * dt, 0.0), 1.0)
-        return self.rho
+        return float(self._kernels.step(self._buf, S, error_norm, dt))
 
 
 class ForceShapingConfig(Config):

@@ -25,33 +25,31 @@ re-anchoring is what makes the error zero. The skill's motion then continues fro
 environment put the tool.
 
 The four controllers of seed A.2 Experiment 1 are configurations of this class
-(:func:`seed_controller`).
+(:func:`seed_controller`). One tick is one compiled kernel (:func:`tactile_skills.control.kernels.ufic_kernel`)
+over the buffers of the controller and of its parts.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Literal
 
-import mujoco
 import numpy as np
 from pydantic import Field
 
 from tactile_skills.config import Config
-from tactile_skills.control.energy_tank import EnergyTank, EnergyTankConfig
-from tactile_skills.control.force import ForcePID, ForcePIDConfig
+from tactile_skills.control.energy_tank import EnergyTank, EnergyTankConfig, TankBuffer
+from tactile_skills.control.force import ForcePID, ForcePIDConfig, PIDBuffer
 from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.control.reference import Reference
 from tactile_skills.control.shaping import (
     ForceShapingConfig,
     ImpedanceShaping,
     ImpedanceShapingConfig,
-    contact_shaping,
-    deviation_shaping,
-    pre_contact_shaping,
+    ShapingBuffer,
 )
 from tactile_skills.errors import ConfigError
 from tactile_skills.geometry.rotations import FloatArray
+from tactile_skills.packed import Packed, PackedRecord, PackedScalar
 from tactile_skills.robot.state import RobotState
 
 SEED_CONTROLLERS = ("impedance", "force", "force_impedance", "adaptive_ufic")
@@ -81,46 +79,110 @@ class UFICConfig(Config):
     task_frame: Literal["tcp", "reference"] = "tcp"
 
 
+#: ``UFICConfig.force_shaping.form`` as the kernel reads it.
+FORCE_FORMS = ("none", "deviation", "unified")
+
+
+class UFICBuffer(PackedRecord):
+    """One controller's configuration, state and per-tick terms, as its kernel reads them.
+
+    Flags are 1.0 or 0.0; ``force_form`` indexes :data:`FORCE_FORMS`. State: ``rho_imp``,
+    ``rho_frc``, ``error_norm`` (``|x̃|`` of the last tick), ``anchored`` and the anchor offset
+    ``anchor_p`` (m), ``anchor_q``. Per tick: the shaped stiffness, the task wrench, ``F_ext``
+    and ``f_d`` in the task frame and in ``O``, the force term ``f_frc`` in ``O``, the task
+    rotation ``R`` (row-major) and the logged ``signals``.
+    """
+
+    dt = PackedScalar(0.001)
+    has_pid = PackedScalar()
+    has_shaping = PackedScalar()
+    has_tank = PackedScalar()
+    reanchor = PackedScalar()
+    reanchor_orientation = PackedScalar(1.0)
+    anchor_threshold = PackedScalar(0.05)
+    task_frame_reference = PackedScalar()
+    force_form = PackedScalar()
+    x_min = PackedScalar(-0.001)
+    delta_pc = PackedScalar(0.002)
+    s_min = PackedScalar(2e-6)
+    delta_c = PackedScalar(0.0005)
+    delta_frc = PackedScalar(0.01)
+    rho_imp = PackedScalar(1.0)
+    rho_frc = PackedScalar(1.0)
+    error_norm = PackedScalar()
+    anchored = PackedScalar()
+    anchor_p = Packed(3)
+    anchor_q = Packed(4, lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    stiffness = Packed(6)
+    wrench = Packed(6)
+    f_ext_task = Packed(6)
+    f_task = Packed(6)
+    f_frc = Packed(6)
+    R = Packed(9)
+    signals = Packed(12)
+
+
 class UnifiedForceImpedance:
     """The unified force-impedance law of the module docstring.
 
     ``signals``: ``rho_imp, rho_frc, rho_pc, rho_c, S, tank_energy, f_frc_x, f_frc_y, f_frc_z,
     anchor_x, anchor_y, anchor_z`` (force in ``O``, anchor offset ``δ`` in m).
+
+    A thin shell: :meth:`torque` is one call of the compiled kernel on :attr:`buffer` and the
+    buffers of :attr:`impedance`, :attr:`pid`, :attr:`shaping` and :attr:`tank` (compiled, or
+    loaded from numba's cache, when the first controller is constructed).
     """
 
     signal_names = ("rho_imp", "rho_frc", "rho_pc", "rho_c", "S", "tank_energy", "f_frc_x", "f_frc_y", "f_frc_z",
                     "anchor_x", "anchor_y", "anchor_z")
 
     def __init__(self, config: UFICConfig | None = None, name: str = "ufic", dt: float = 0.001) -> None:
+        from tactile_skills.control.kernels import ufic_kernel  # numba: only once a law is built
+
         self.config = config or UFICConfig()
         self.name = name
         self.dt = dt
         cfg = self.config
+        self._torque = ufic_kernel()
         self.impedance = CartesianImpedance()
         self.pid = ForcePID(cfg.force) if cfg.force is not None else None
         self.shaping = ImpedanceShaping(cfg.impedance_shaping) if cfg.impedance_shaping is not None else None
         self.tank = EnergyTank(cfg.tank) if cfg.tank is not None else None
-        self.signals = np.zeros(len(self.signal_names))
-        self.rho_imp = 1.0
-        self.rho_frc = 1.0
+        fs = cfg.force_shaping
+        self.buffer = UFICBuffer(
+            dt=dt, has_pid=float(self.pid is not None), has_shaping=float(self.shaping is not None),
+            has_tank=float(self.tank is not None), reanchor=float(cfg.reanchor),
+            reanchor_orientation=float(cfg.reanchor_orientation), anchor_threshold=cfg.anchor_threshold,
+            task_frame_reference=float(cfg.task_frame == "reference"), force_form=float(FORCE_FORMS.index(fs.form)),
+            x_min=fs.x_min, delta_pc=fs.delta_pc, s_min=fs.s_min, delta_c=fs.delta_c, delta_frc=fs.delta_frc)
+        self._buf = self.buffer.packed
+        self.signals = self.buffer.signals
         self._eff = Reference()
-        self._anchor_p = np.zeros(3)
-        self._anchor_q = np.array([1.0, 0.0, 0.0, 0.0])
-        self._anchored = False
-        self._stiffness = np.zeros(6)
-        self._wrench = np.zeros(6)
-        self._f_task = np.zeros(6)
-        self._f_ext_task = np.zeros(6)
-        self._f_frc = np.zeros(6)
-        self._R = np.eye(3)
-        self._qtmp = np.zeros(4)
-        self._error_norm = 0.0
-        self._f_ext_task_23 = self._f_ext_task.reshape(2, 3)
-        self._f_task_23 = self._f_task.reshape(2, 3)
-        self._f_frc_23 = self._f_frc.reshape(2, 3)
-        self._wrench_d_23 = self._eff.wrench_d.reshape(2, 3)
-        self._state_seen: RobotState | None = None
-        self._w_ext_23 = np.zeros((2, 3))
+        self._eff_buf = self._eff.packed
+        self._imp_buf, self._tau = self.impedance.terms.packed, self.impedance.terms.tau
+        # Parts that are absent get a buffer the kernel does not read (its flags say so).
+        self._pid_buf = (self.pid.buffer if self.pid is not None else PIDBuffer()).packed
+        self._shaping_buf = (self.shaping.buffer if self.shaping is not None else ShapingBuffer()).packed
+        self._tank_buf = (self.tank.buffer if self.tank is not None else TankBuffer()).packed
+        self.buffer.rho_imp = self.shaping.rho if self.shaping is not None else 1.0
+
+    @property
+    def rho_imp(self) -> float:
+        """``ρ_imp`` after the last tick (the next tick starts from it)."""
+        return self.buffer.rho_imp
+
+    @rho_imp.setter
+    def rho_imp(self, value: float) -> None:
+        self.buffer.rho_imp = value
+
+    @property
+    def rho_frc(self) -> float:
+        """``ρ_frc`` of the last tick (0 without force control)."""
+        return self.buffer.rho_frc
+
+    @rho_frc.setter
+    def rho_frc(self, value: float) -> None:
+        self.buffer.rho_frc = value
 
     def reset(self, state: RobotState) -> None:
         self.impedance.reset(state)
@@ -130,104 +192,18 @@ class UnifiedForceImpedance:
             self.shaping.reset()
         if self.tank is not None:
             self.tank.reset()
-        self.rho_imp = self.shaping.rho if self.shaping is not None else 1.0
-        self.rho_frc = 1.0
-        self._anchor_p[:] = 0.0
-        self._anchor_q[:] = (1.0, 0.0, 0.0, 0.0)
-        self._anchored = False
-
-    def _wants_anchor(self, state: RobotState, ref: Reference) -> bool:
-        """Below the anchor threshold, or ready to re-stiffen but blocked by the guard (last tick's S)."""
-        if self.rho_imp < self.config.anchor_threshold:
-            return True
-        s = self.shaping
-        return (s is not None and s.config.guard and s.would_rise(s.S)
-                and self._error_norm > s.config.guard_tolerance)
-
-    def _effective_reference(self, state: RobotState, ref: Reference) -> Reference:
-        eff = self._eff
-        eff.packed[:] = ref.packed
-        if not self.config.reanchor:
-            return eff
-        if self._wants_anchor(state, ref):
-            self._anchored = True
-            np.subtract(state.p, ref.p_d, out=self._anchor_p)
-            if self.config.reanchor_orientation:
-                mujoco.mju_negQuat(self._qtmp, ref.quat_d)
-                mujoco.mju_mulQuat(self._anchor_q, state.quat, self._qtmp)
-        if not self._anchored:  # no offset yet: the reference as given
-            return eff
-        np.add(eff.p_d, self._anchor_p, out=eff.p_d)
-        np.add(eff.p_contact, self._anchor_p, out=eff.p_contact)
-        mujoco.mju_mulQuat(eff.quat_d, self._anchor_q, ref.quat_d)
-        return eff
-
-    def _task_rotation(self, state: RobotState, ref: Reference) -> FloatArray:
-        if self.config.task_frame == "tcp":
-            return state.R
-        mujoco.mju_quat2Mat(self._R.reshape(9), ref.quat_task)
-        return self._R
-
-    def _force_shaping(self, state: RobotState, ref: Reference, f_d_base: FloatArray) -> tuple[float, float, float]:
-        cfg = self.config.force_shaping
-        if cfg.form == "none":
-            return 1.0, 1.0, 1.0
-        if cfg.form == "deviation":
-            norm = math.sqrt(float(np.dot(f_d_base[:3], f_d_base[:3])))
-            along = float(np.dot(f_d_base[:3], self.impedance.pose_error[:3])) / norm if norm > 0 else 0.0
-            return deviation_shaping(along, cfg.delta_frc), 1.0, 1.0
-        rho_pc = pre_contact_shaping(ref.p_contact[2] - state.p[2], cfg.x_min, cfg.delta_pc)
-        alignment = -float(np.dot(f_d_base[:3], self.impedance.pose_error[:3]))
-        rho_c = contact_shaping(alignment, cfg.s_min, cfg.delta_c)
-        return self.rho_imp * rho_pc * rho_c, rho_pc, rho_c
+        b = self.buffer
+        b.rho_imp = self.shaping.rho if self.shaping is not None else 1.0
+        b.rho_frc = 1.0
+        b.anchor_p = 0.0
+        b.anchor_q = (1.0, 0.0, 0.0, 0.0)
+        b.anchored = 0.0
 
     def torque(self, state: RobotState, ref: Reference) -> FloatArray:
-        eff = self._effective_reference(state, ref)
-        imp = self.impedance
-        k = self._stiffness
-        np.multiply(eff.stiffness, self.rho_imp, out=k)
-        w = imp.impedance_wrench(state, eff, k, self._wrench)
-        if self.shaping is not None:
-            s = self.shaping
-            if s.config.form == "metric":
-                S = s.metric(state.wrench_ext_O, imp.pose_error)
-            else:
-                S = s.energy(state.Lambda, imp.velocity_error, k, imp.pose_error)
-            e = imp.pose_error
-            self._error_norm = math.sqrt(float(np.dot(e, e)))
-            self.rho_imp = s.step(S, self._error_norm, self.dt)
-        w += eff.wrench_ff
-        rho_frc = rho_pc = rho_c = 0.0
-        f_frc = self._f_frc
-        f_frc[:] = 0.0
-        if self.pid is not None:
-            R = self._task_rotation(state, eff)
-            # F_ext in the task frame, and f_d rotated to O for the shaping functions.
-            if state is not self._state_seen:  # views of the backend's reused state object
-                self._state_seen = state
-                self._w_ext_23 = state.wrench_ext_O.reshape(2, 3)
-            np.matmul(self._w_ext_23, R, out=self._f_ext_task_23)
-            np.matmul(self._wrench_d_23, R.T, out=self._f_task_23)
-            rho_frc, rho_pc, rho_c = self._force_shaping(state, eff, self._f_task)
-            f_ee = self.pid.update(eff.wrench_d, self._f_ext_task, self.dt, integrate=rho_frc > 1e-3)
-            np.matmul(f_ee.reshape(2, 3), R.T, out=self._f_frc_23)
-            f_frc *= rho_frc
-            if self.tank is not None:
-                p_diss = float(np.dot(imp.velocity_error, imp.damping_wrench))
-                beta = self.tank.step(p_diss, float(np.dot(state.twist, f_frc)), self.dt)
-                f_frc *= beta
-            w += f_frc
-        self.rho_frc = rho_frc
-        sig = self.signals
-        sig[0] = self.rho_imp
-        sig[1] = rho_frc
-        sig[2] = rho_pc
-        sig[3] = rho_c
-        sig[4] = self.shaping.S if self.shaping is not None else 0.0
-        sig[5] = self.tank.energy if self.tank is not None else 0.0
-        sig[6:9] = f_frc[:3]
-        sig[9:12] = self._anchor_p
-        return imp.joint_torque(state, eff, w)
+        self._torque(state.packed, state.J, state.M_inv_JT, state.Lambda, state.R, state.coriolis, ref.packed,
+                     self._eff_buf, self._imp_buf, self._buf, self._pid_buf, self._shaping_buf, self._tank_buf,
+                     self.impedance.nullspace)
+        return self._tau
 
 
 def seed_controller(kind: str, dt: float = 0.001, tank: bool = False) -> UnifiedForceImpedance:

@@ -19,11 +19,16 @@ the joint torque limits and rate-limited to ``torque_rate_limit`` N·m per tick 
 ========================  ==================================================================
 
 Saturation and rate limiting are not stops; they are counted so a run can report them.
+
+The checks run as one compiled kernel (:func:`safety_kernel`, numba, see :mod:`tactile_skills.jit`)
+built when the first layer is constructed; only a stop goes back to Python, to word its detail.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from enum import StrEnum
 
 import numpy as np
@@ -31,20 +36,19 @@ from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
 from tactile_skills.config import Config
 from tactile_skills.geometry.rotations import FloatArray
+from tactile_skills.jit import kernel
+from tactile_skills.packed import Packed, PackedRecord, PackedScalar
 from tactile_skills.robot.state import (
     JOINT_LOWER,
     JOINT_UPPER,
     JOINT_VELOCITY_LIMITS,
+    N_JOINTS,
     TORQUE_LIMITS,
     RobotState,
 )
 
 Vec7 = tuple[float, float, float, float, float, float, float]
 Vec3 = tuple[float, float, float]
-
-
-#: The bound of an entry without a limit in :meth:`SafetyLayer._within_limits`.
-_UNLIMITED = 1e300
 
 
 class StopReason(StrEnum):
@@ -105,27 +109,149 @@ class SafetyLimits(Config):
         return self
 
 
+class SafetyBounds(PackedRecord):
+    """The limits of :class:`SafetyLimits` as the kernel reads them, in one buffer.
+
+    A missing limit is an infinite bound (no finite value passes it; non-finite states stop
+    before any bound is compared).
+    """
+
+    tau_max = Packed(N_JOINTS)
+    rate = PackedScalar()
+    v2_max = PackedScalar()
+    w2_max = PackedScalar()
+    f2_max = PackedScalar(math.inf)
+    q_lo = Packed(N_JOINTS)
+    q_hi = Packed(N_JOINTS)
+    dq_max = Packed(N_JOINTS)
+    ws_lo = Packed(3, -math.inf)
+    ws_hi = Packed(3, math.inf)
+
+
+#: The stop reasons in the order the kernel checks them; its code ``-(16 (i + 1) + joint)`` names ``_STOPS[i]``.
+_STOPS = (StopReason.STATE_NONFINITE, StopReason.TORQUE_NONFINITE, StopReason.TCP_SPEED,
+          StopReason.TCP_ROTATION_SPEED, StopReason.JOINT_POSITION, StopReason.JOINT_VELOCITY,
+          StopReason.CARTESIAN_REFLEX, StopReason.WORKSPACE)
+#: The kernel's code for a torque that is not a 7-vector.
+_BAD_SHAPE = -1
+
+
+@functools.cache
+def safety_kernel() -> Callable[[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray], int]:
+    """Compile (or load) the checks of :meth:`SafetyLayer.check` for the current state layout.
+
+    ``code = check(x, tau, prev, bounds, out)`` with ``x`` the state's packed buffer, ``bounds``
+    :class:`SafetyBounds`' buffer, ``prev`` the torque sent last tick. A pass writes the safe
+    torque into ``out`` and ``prev`` and returns ``rate_limited + 2 · saturations`` (0 … 5; the
+    upper and the lower torque limit count once each); a stop writes ``prev`` into ``out`` and
+    returns ``-(16 (i + 1) + j)`` for ``_STOPS[i]`` at joint ``j`` (0 when no joint is named).
+    """
+    fields = {f.name: f.slice.start for f in RobotState._fields}
+    Q, DQ, P, TWIST, F_EXT = fields["q"], fields["dq"], fields["p"], fields["twist"], fields["wrench_ext_O"]
+    N_CORE, N = RobotState.N_CORE, N_JOINTS
+    b = {f.name: f.slice.start for f in SafetyBounds._fields}
+    TAU_MAX, RATE, V2, W2, F2 = b["tau_max"], b["rate"], b["v2_max"], b["w2_max"], b["f2_max"]
+    Q_LO, Q_HI, DQ_MAX, WS_LO, WS_HI = b["q_lo"], b["q_hi"], b["dq_max"], b["ws_lo"], b["ws_hi"]
+
+    @kernel("int64(f8[::1], f8[::1], f8[::1], f8[::1], f8[::1])")
+    def check(x: FloatArray, tau: FloatArray, prev: FloatArray, lim: FloatArray, out: FloatArray) -> int:
+        if tau.shape[0] != N:
+            return _BAD_SHAPE
+        # The stops, in the order of _STOPS; `joint` names the worst joint of a joint stop.
+        stop, joint = 0, 0
+        for i in range(N_CORE):
+            if not math.isfinite(x[i]):
+                stop = 1
+        if stop == 0:
+            for j in range(N):
+                if not math.isfinite(tau[j]):
+                    stop = 2
+        if stop == 0:
+            v, w = x[TWIST:TWIST + 3], x[TWIST + 3:TWIST + 6]
+            if v[0] * v[0] + v[1] * v[1] + v[2] * v[2] > lim[V2]:
+                stop = 3
+            elif w[0] * w[0] + w[1] * w[1] + w[2] * w[2] > lim[W2]:
+                stop = 4
+        if stop == 0:  # q outside [q_lo, q_hi]: name the joint furthest out
+            worst = -math.inf
+            for j in range(N):
+                q, lo, hi = x[Q + j], lim[Q_LO + j], lim[Q_HI + j]
+                if q < lo or q > hi:
+                    stop = 5
+                if max(lo - q, q - hi) > worst:
+                    worst, joint = max(lo - q, q - hi), j
+        if stop == 0:  # |dq| above its limit: name the joint furthest above
+            worst, joint = -math.inf, 0
+            for j in range(N):
+                if abs(x[DQ + j]) - lim[DQ_MAX + j] > worst:
+                    worst, joint = abs(x[DQ + j]) - lim[DQ_MAX + j], j
+            if worst > 0.0:
+                stop = 6
+        if stop == 0:
+            joint = 0
+            f = x[F_EXT:F_EXT + 3]
+            if f[0] * f[0] + f[1] * f[1] + f[2] * f[2] > lim[F2]:
+                stop = 7
+        if stop == 0:
+            for i in range(3):
+                if x[P + i] < lim[WS_LO + i] or x[P + i] > lim[WS_HI + i]:
+                    stop = 8
+        if stop != 0:
+            for j in range(N):
+                out[j] = prev[j]
+            return -(16 * stop + joint)
+        # Rate limit |τ − τ_prev| ≤ rate, then saturate |τ| ≤ τ_max; a torque inside both passes as it is.
+        rate = lim[RATE]
+        rate_limited, inside = False, True
+        for j in range(N):
+            if abs(tau[j] - prev[j]) > rate:
+                rate_limited = True
+            if abs(tau[j]) > lim[TAU_MAX + j]:
+                inside = False
+        if inside and not rate_limited:
+            for j in range(N):
+                out[j] = prev[j] = tau[j]
+            return 0
+        above = below = 0
+        for j in range(N):
+            delta = tau[j] - prev[j]
+            if rate_limited:
+                delta = min(max(delta, -rate), rate)
+            t, t_max = prev[j] + delta, lim[TAU_MAX + j]
+            if t > t_max:
+                t, above = t_max, 1
+            elif t < -t_max:
+                t, below = -t_max, 1
+            out[j] = prev[j] = t
+        return int(rate_limited) + 2 * (above + below)
+
+    # A warm-up call on representative buffers: nothing is left to do on the first tick.
+    check(RobotState().packed, np.zeros(N), np.zeros(N), SafetyBounds().packed, np.zeros(N))
+    return check
+
+
 class SafetyLayer:
     """Applies :class:`SafetyLimits` each tick; see the module docstring for the stops."""
 
     def __init__(self, limits: SafetyLimits | None = None) -> None:
         self.limits = limits or SafetyLimits()
         lim = self.limits
+        self._check = safety_kernel()
         self._tau_max = np.asarray(lim.torque_limits, dtype=float)
-        self._rate = float(lim.torque_rate_limit)
-        self._v2 = lim.tcp_speed_limit**2
-        self._w2 = lim.tcp_angular_speed_limit**2
         self._q_lo = JOINT_LOWER + lim.joint_margin
         self._q_hi = JOINT_UPPER - lim.joint_margin
         self._dq_max = np.asarray(lim.joint_velocity_limits, dtype=float)
-        self._f2 = None if lim.external_force_limit is None else lim.external_force_limit**2
         ws = lim.workspace
-        self._ws = None if ws is None else (np.asarray(ws.lower), np.asarray(ws.upper))
-        self._prev = np.zeros(7)
-        self._delta = np.zeros(7)
-        self._out = np.zeros(7)
-        self._scratch = np.zeros(7)
-        self._init_margins()
+        b = self.bounds = SafetyBounds(tau_max=self._tau_max, rate=float(lim.torque_rate_limit),
+                                       v2_max=lim.tcp_speed_limit**2, w2_max=lim.tcp_angular_speed_limit**2,
+                                       q_lo=self._q_lo, q_hi=self._q_hi, dq_max=self._dq_max)
+        if lim.external_force_limit is not None:
+            b.f2_max = lim.external_force_limit**2
+        if ws is not None:
+            b.ws_lo, b.ws_hi = ws.lower, ws.upper
+        self._bounds = b.packed
+        self._prev = np.zeros(N_JOINTS)
+        self._out = np.zeros(N_JOINTS)
         self.saturated_ticks = 0
         self.rate_limited_ticks = 0
         self.detail = ""
@@ -142,122 +268,41 @@ class SafetyLayer:
 
         ``safe_tau`` is an internal buffer, valid until the next call.
         """
-        out = self._out
-        if self._within_limits(state, tau):
-            out[:] = tau
-            self._prev[:] = tau
-            return out, None
-        reason = self._stop_reason(state, tau)
-        if reason is not None:
-            out[:] = self._prev
-            return out, reason
-        delta = self._delta
-        np.subtract(tau, self._prev, out=delta)
-        if delta.max() > self._rate or delta.min() < -self._rate:
-            np.minimum(delta, self._rate, out=delta)
-            np.maximum(delta, -self._rate, out=delta)
-            self.rate_limited_ticks += 1
-        np.add(self._prev, delta, out=out)
-        np.subtract(self._tau_max, out, out=delta)
-        if delta.min() < 0.0:
-            np.minimum(out, self._tau_max, out=out)
-            self.saturated_ticks += 1
-        np.add(self._tau_max, out, out=delta)
-        if delta.min() < 0.0:
-            np.maximum(out, -self._tau_max, out=out)
-            self.saturated_ticks += 1
-        self._prev[:] = out
-        return out, None
+        try:
+            code = self._check(state.packed, tau, self._prev, self._bounds, self._out)
+        except TypeError:  # not a contiguous float64 array: convert once, the kernel takes only those
+            code = self._check(state.packed, np.ascontiguousarray(tau, dtype=np.float64), self._prev,
+                               self._bounds, self._out)
+        if code == 0:
+            return self._out, None
+        if code > 0:
+            self.rate_limited_ticks += code & 1
+            self.saturated_ticks += code >> 1
+            return self._out, None
+        if code == _BAD_SHAPE:
+            raise ValueError(f"the torque must have {N_JOINTS} entries, got shape {np.shape(tau)}")
+        reason = _STOPS[-code // 16 - 1]
+        self.detail = self._detail(reason, -code % 16, state, np.asarray(tau))
+        return self._out, reason
 
-    def _init_margins(self) -> None:
-        """Lay out the margin vector of :meth:`_within_limits`.
-
-        ``g`` gathers every always-finite state entry (q, dq and p first), then ``τ − τ_prev``
-        and ``τ``; ``|g − centre| − half`` is ``<= 0`` exactly when q, dq, p, Δτ and τ are inside
-        their limits (joint range minus margin, velocity limit, workspace box, rate limit,
-        torque limit), and about ``−1e300`` for entries without a limit unless they are inf or NaN (a finite bound, so
-        no ``inf − inf`` arises). Three
-        more entries hold ``|v|² − v_max²``, ``|ω|² − ω_max²`` and ``|f|² − f_max²``.
-        """
-        fields = {f.name: f.slice for f in RobotState._fields}
-        first = [fields["q"], fields["dq"], fields["p"]]
-        limited = np.concatenate([np.arange(sl.start, sl.stop) for sl in first])
-        rest = np.setdiff1d(np.arange(RobotState.N_CORE), limited)
-        self._gather = np.concatenate([limited, rest])
-        n_state, n = len(self._gather), len(self._gather) + 14
-        centre, half = np.zeros(n), np.full(n, _UNLIMITED)
-        centre[:7], half[:7] = (self._q_lo + self._q_hi) / 2, (self._q_hi - self._q_lo) / 2
-        half[7:14] = self._dq_max
-        if self._ws is not None:
-            centre[14:17], half[14:17] = (self._ws[0] + self._ws[1]) / 2, (self._ws[1] - self._ws[0]) / 2
-        half[n_state : n_state + 7] = self._rate
-        half[n_state + 7 :] = self._tau_max
-        self._centre, self._half = centre, half
-        self._g = np.zeros(n)
-        self._g_state = self._g[:n_state]
-        self._g_delta, self._g_tau = self._g[n_state : n_state + 7], self._g[n_state + 7 :]
-        self._margin = np.zeros(n + 3)
-        self._margin_g, self._margin_norms = self._margin[:n], self._margin[n:]
-        start = RobotState.span("twist", "wrench_ext_O").start
-        self._speed = slice(start, start + 9)  # v, ω and the force of wrench_ext_O
-        self._squares = np.zeros(9)
-        self._norm_starts = np.array([0, 3, 6])
-        f2 = _UNLIMITED if self._f2 is None else self._f2
-        self._norm_limits = np.array([self._v2, self._w2, f2])
-
-    def _within_limits(self, state: RobotState, tau: FloatArray) -> bool:
-        """The common path of :meth:`check`: ~12 vector operations that decide whether nothing
-        stops, clips or is non-finite this tick (``False`` sends the tick to the full checks)."""
-        g, buf = self._g, state.packed
-        buf.take(self._gather, out=self._g_state)
-        np.subtract(tau, self._prev, out=self._g_delta)
-        self._g_tau[:] = tau
-        np.subtract(g, self._centre, out=g)
-        np.abs(g, out=g)
-        np.subtract(g, self._half, out=self._margin_g)
-        v = buf[self._speed]
-        np.multiply(v, v, out=self._squares)
-        np.add.reduceat(self._squares, self._norm_starts, out=self._margin_norms)
-        self._margin_norms -= self._norm_limits
-        return bool(np.maximum.reduce(self._margin) <= 0.0)
-
-    def _stop_reason(self, state: RobotState, tau: FloatArray) -> StopReason | None:
-        if not state.is_finite():
-            self.detail = "robot state holds NaN or inf"
-            return StopReason.STATE_NONFINITE
-        if not math.isfinite(float(tau.sum())):
-            self.detail = f"controller torque {np.array2string(tau, precision=3)}"
-            return StopReason.TORQUE_NONFINITE
+    def _detail(self, reason: StopReason, j: int, state: RobotState, tau: FloatArray) -> str:
+        """The one line that says why ``reason`` stopped the run (joint ``j`` where one is named)."""
+        lim = self.limits
         v = state.twist
-        v2 = float(np.dot(v[:3], v[:3]))
-        if v2 > self._v2:
-            self.detail = f"TCP speed {math.sqrt(v2):.3f} m/s > {self.limits.tcp_speed_limit} m/s"
-            return StopReason.TCP_SPEED
-        w2 = float(np.dot(v[3:], v[3:]))
-        if w2 > self._w2:
-            self.detail = f"TCP angular speed {math.sqrt(w2):.3f} rad/s > {self.limits.tcp_angular_speed_limit} rad/s"
-            return StopReason.TCP_ROTATION_SPEED
-        q, s = state.q, self._scratch
-        np.subtract(q, self._q_lo, out=s)
-        low = s.min() < 0.0
-        np.subtract(self._q_hi, q, out=s)
-        if low or s.min() < 0.0:
-            j = int(np.argmax(np.maximum(self._q_lo - q, q - self._q_hi)))
-            self.detail = f"joint {j + 1} at {q[j]:.4f} rad, within {self.limits.joint_margin} rad of its limit"
-            return StopReason.JOINT_POSITION
-        np.abs(state.dq, out=s)
-        s -= self._dq_max
-        if s.max() > 0.0:
-            j = int(np.argmax(s))
-            self.detail = f"joint {j + 1} at {state.dq[j]:.3f} rad/s > {self._dq_max[j]} rad/s"
-            return StopReason.JOINT_VELOCITY
-        if self._f2 is not None:
+        if reason is StopReason.STATE_NONFINITE:
+            return "robot state holds NaN or inf"
+        if reason is StopReason.TORQUE_NONFINITE:
+            return f"controller torque {np.array2string(tau, precision=3)}"
+        if reason is StopReason.TCP_SPEED:
+            return f"TCP speed {math.sqrt(float(np.dot(v[:3], v[:3]))):.3f} m/s > {lim.tcp_speed_limit} m/s"
+        if reason is StopReason.TCP_ROTATION_SPEED:
+            speed = math.sqrt(float(np.dot(v[3:], v[3:])))
+            return f"TCP angular speed {speed:.3f} rad/s > {lim.tcp_angular_speed_limit} rad/s"
+        if reason is StopReason.JOINT_POSITION:
+            return f"joint {j + 1} at {state.q[j]:.4f} rad, within {lim.joint_margin} rad of its limit"
+        if reason is StopReason.JOINT_VELOCITY:
+            return f"joint {j + 1} at {state.dq[j]:.3f} rad/s > {self._dq_max[j]} rad/s"
+        if reason is StopReason.CARTESIAN_REFLEX:
             f = state.wrench_ext_O
-            f2 = float(np.dot(f[:3], f[:3]))
-            if f2 > self._f2:
-                self.detail = f"external force {math.sqrt(f2):.1f} N > {self.limits.external_force_limit} N"
-                return StopReason.CARTESIAN_REFLEX
-        if self._ws is not None and (np.any(state.p < self._ws[0]) or np.any(state.p > self._ws[1])):
-            self.detail = f"TCP at {np.array2string(state.p, precision=3)} outside the workspace box"
-            return StopReason.WORKSPACE
-        return None
+            return f"external force {math.sqrt(float(np.dot(f[:3], f[:3]))):.1f} N > {lim.external_force_limit} N"
+        return f"TCP at {np.array2string(state.p, precision=3)} outside the workspace box"
