@@ -14,7 +14,7 @@ import math
 import mujoco
 import numpy as np
 
-from tactile_skills.control.csf import CSFConfig, CSFPart, _direction, _guarded, _norm
+from tactile_skills.control.csf import CSFConfig, CSFController, CSFPart, _direction, _guarded, _norm
 from tactile_skills.control.energy_tank import EnergyTankConfig
 from tactile_skills.control.force import ForcePIDConfig
 from tactile_skills.control.reference import Reference
@@ -587,41 +587,12 @@ class NumpyUFIC:
 
 
 class NumpyCSF:
-    """The CSF law of the module docstring, under the tick contract.
+    """The numpy form of :class:`~tactile_skills.control.csf.CSFController` (same API, same
+    signals), kept as the oracle of its kernel."""
 
-    What it takes from the :class:`~tactile_skills.control.reference.Reference` each tick:
-
-    * ``twist_d`` — desired speed along the constraint (its norms, m/s and rad/s) and, before
-      any motion, the direction to push in (``O``);
-    * ``wrench_d`` — the probing wrench ``[f_s; m_s]`` (N, N·m) in the FS frames: ``f_s`` in
-      ``[t_p n_p b_p]``, ``m_s`` in ``[t_o n_o b_o]`` (seed A.3 eq. (6)); a held part ignores
-      its half;
-    * ``wrench_ff`` — a wrench in ``O`` added as is (e.g. pressing a stylus on a plate);
-    * ``p_d``, ``quat_d`` — the pose of held parts and of the transverse stiffness;
-    * ``q_null``, ``nullspace_stiffness`` — the nullspace posture.
-
-    ``stiffness`` and ``damping_ratio`` of the reference are not used: the gains are the CSF's.
-
-    ``signals``: the FS tangents ``t_p``, ``t_o``, the speeds along them, the lags, the probing
-    wrench in ``O``, the commanded task wrench in ``O`` and whether each tangent filter is in
-    its smoothed mode.
-
-    Args:
-        config: gains, lag limits and tangent filters (seed defaults).
-        nullspace: add the nullspace posture task.
-    """
-
-    name = "csf"
-    #: True: the tangents stay on the direction of ``ref.twist_d`` (no estimation, see the module
-    #: docstring); set it before a run, it holds until changed.
+    name = CSFController.name
     guided = False
-    signal_names = (
-        "t_p_x", "t_p_y", "t_p_z", "speed_t", "lag_p",
-        "t_o_x", "t_o_y", "t_o_z", "omega_t", "lag_o",
-        "f_s_x", "f_s_y", "f_s_z", "m_s_x", "m_s_y", "m_s_z",
-        "f_cmd_x", "f_cmd_y", "f_cmd_z", "m_cmd_x", "m_cmd_y", "m_cmd_z",
-        "filtered_p", "filtered_o",
-    )
+    signal_names = CSFController.signal_names
 
     def __init__(self, config: CSFConfig | None = None, nullspace: bool = True) -> None:
         self.config = config or CSFConfig()
