@@ -18,7 +18,7 @@ if "MENAGERIE_ROOT" not in os.environ and _SHARED.is_dir():
     os.environ["MENAGERIE_ROOT"] = str(_SHARED)
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from tactile_skills.robot.mujoco_robot import MujocoRobot  # noqa: E402
+from tactile_skills.sim.mujoco_robot import MujocoRobot  # noqa: E402
 from tactile_skills.sim.scene import Scene, SceneConfig  # noqa: E402
 
 TABLE_AND_BOX = [

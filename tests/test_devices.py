@@ -15,7 +15,6 @@ import pytest
 
 from conftest import make_robot
 from tactile_skills.errors import ConfigError
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.sim.devices import (
     Device,
     DeviceFixture,
@@ -31,6 +30,7 @@ from tactile_skills.sim.devices import (
 from tactile_skills.sim.devices.base import device_file, nominal_fixture
 from tactile_skills.sim.devices.generator import Variation, generate_exemplars
 from tactile_skills.sim.fixtures import Fixture
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.scene import Scene
 
 TABLE = {"type": "table", "name": "table", "pos": [0.55, 0.0, 0.0], "size": [0.6, 0.9, 0.04]}

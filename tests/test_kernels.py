@@ -27,9 +27,9 @@ from tactile_skills.control.reference import Reference
 from tactile_skills.control.shaping import ForceShapingConfig, ImpedanceShaping, ImpedanceShapingConfig
 from tactile_skills.control.ufic import UFICConfig, UnifiedForceImpedance
 from tactile_skills.robot.dynamics import mass_inverse_jacobian_into, task_space_inertia_into
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLayer, SafetyLimits, StopReason, Workspace
 from tactile_skills.robot.state import JOINT_LOWER, JOINT_UPPER, N_JOINTS, RobotState
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 
 TOL = 1e-10
 #: Singular configurations of the Panda: stretched straight up, and wrist axes aligned.

@@ -15,7 +15,7 @@ from tactile_skills.errors import ConfigError
 from tactile_skills.experiments.mechanism_common import guide
 from tactile_skills.experiments.plate_lamp import lamp_rig
 from tactile_skills.geometry.rotations import quat_from_rotvec, quat_multiply
-from tactile_skills.robot.mujoco_robot import MujocoRobot
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.plate_lamp import PlateLamp, PlateLampMechanism
 
 #: A soft hand for pushes that the socket blocks (N/m, N·m/rad).

@@ -13,7 +13,6 @@ from tactile_skills import loop
 from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.control.reference import Reference
 from tactile_skills.errors import ConfigError
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.sensing import (
     DEFAULT_PROFILE,
     PROFILES,
@@ -23,6 +22,7 @@ from tactile_skills.robot.sensing import (
     sensor_profile,
 )
 from tactile_skills.robot.state import N_JOINTS, RobotState
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.scene import Scene, SceneConfig, robot_model
 from tactile_skills.skills.base import SkillRun
 from tactile_skills.skills.moves import hold

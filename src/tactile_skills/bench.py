@@ -52,9 +52,9 @@ from tactile_skills.data import data_path
 from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.log.recorder import Recorder
 from tactile_skills.motion.bench import bench_motion
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLayer
 from tactile_skills.robot.state import N_JOINTS
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.skills.press import PressSkill
 

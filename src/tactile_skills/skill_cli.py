@@ -44,7 +44,7 @@ LogOption = Annotated[Path | None, typer.Option("--log", help="write the tick lo
 def open_robot(spec: str, robot_config: Path | None, scene: Path | None) -> Iterator[tuple[Robot, SafetyLayer]]:
     """The robot named by ``spec`` and the safety layer to run it with; closed on exit."""
     if spec == "sim":
-        from tactile_skills.robot.mujoco_robot import MujocoRobot
+        from tactile_skills.sim.mujoco_robot import MujocoRobot
         from tactile_skills.sim.scene import Scene
 
         sim_scene = Scene.from_yaml(scene or data_path("scenes", "press_box.yaml"))

@@ -20,7 +20,7 @@ from tactile_skills.config import Config, validate
 from tactile_skills.errors import ConfigError
 from tactile_skills.log.recorder import Recording
 from tactile_skills.log.report import Comparison
-from tactile_skills.robot.mujoco_robot import MujocoRobot
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.video import VideoRecorder
 
 Progress = Callable[[str, float], None]

@@ -46,8 +46,8 @@ from tactile_skills.learning.physical import ConstraintExplorer, PhysicalEnviron
 from tactile_skills.learning.qlearning import QLearner, QLearningConfig, shortest_path_plan
 from tactile_skills.learning.task import ANGLE_ERROR_DEG, OPTION, TaskDescription, check_error, teach
 from tactile_skills.log.report import Comparison
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.sim.door import Door, DoorMechanism
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 
 #: The door's search directions: press the handle down, lift it, pull, push (seed A.3 §4.2:
 #: "forces and torques in random directions"; the handle and the door move in these).

@@ -51,8 +51,8 @@ from tactile_skills.learning.physical import ConstraintExplorer
 from tactile_skills.learning.qlearning import GraphEnvironment, QLearningConfig
 from tactile_skills.learning.task import OPTION, POSITION_ERROR, TaskDescription, check_error, teach
 from tactile_skills.log.report import Comparison
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.sim.gearbox import GEARS, Gearbox, GearboxMechanism
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 
 #: In-plane search directions of the knob (seed A.3 §4.3: "all Cartesian axes").
 GEAR_DIRECTIONS = ((1.0, 0.0, 0.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0, 0.0, 0.0),

@@ -48,7 +48,6 @@ from tactile_skills.experiments.workcell import (
 from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.log.plots import save
 from tactile_skills.log.report import Comparison
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.sensing import SensorConfig
 from tactile_skills.sim.devices import (
     Hca,
@@ -57,6 +56,7 @@ from tactile_skills.sim.devices import (
 )
 from tactile_skills.sim.devices.base import DeviceFile, device_file, merge, nominal_fixture
 from tactile_skills.sim.devices.generator import generate_exemplars
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.skills.levering import (
     LeverConfig,
     Levering,

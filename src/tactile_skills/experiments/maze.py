@@ -94,12 +94,12 @@ from tactile_skills.learning.qlearning import (
 from tactile_skills.learning.task import OPTION, POSITION_ERROR, TaskDescription, check_error, teach
 from tactile_skills.log.plots import save
 from tactile_skills.log.report import Comparison
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLimits
 from tactile_skills.robot.state import RobotState
 from tactile_skills.sim.fixtures import Table
 from tactile_skills.sim.maze import Maze, MazeGate, attach_gate
 from tactile_skills.sim.maze_layout import Cell, MazeLayout, MazeNode
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.reach import Reach, check_maze, tcp_height_over_floor
 from tactile_skills.sim.scene import RobotConfig, Scene, SceneConfig
 from tactile_skills.sim.tools import ProbeTool

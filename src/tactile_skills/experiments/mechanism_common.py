@@ -46,9 +46,9 @@ from tactile_skills.learning.qlearning import (
     episodes_to_converge,
 )
 from tactile_skills.log.plots import save
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.state import RobotState
 from tactile_skills.sim.fixtures import Fixture
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.skills.base import SkillRun
 from tactile_skills.skills.moves import hold, move_to

@@ -26,9 +26,9 @@ from tactile_skills.geometry.rotations import quat_from_euler, quat_multiply
 from tactile_skills.log.plots import save, task_phase_plot
 from tactile_skills.log.recorder import Recorder
 from tactile_skills.log.report import Comparison
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLayer, SafetyLimits
 from tactile_skills.sim.human import HandPath, SimulatedHand, waypoint_path
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.sim.truth import ContactForceProbe
 from tactile_skills.skills.insertion import STRATEGIES, PegInsertion, TouchSearchConfig

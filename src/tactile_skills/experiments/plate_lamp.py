@@ -38,7 +38,7 @@ from tactile_skills.learning.graph import EdgeKey, TaskGraph, Trajectory
 from tactile_skills.learning.physical import ConstraintExplorer, ExplorerConfig, GoalPredicate
 from tactile_skills.learning.qlearning import GraphEnvironment, QLearningConfig, shortest_path_plan
 from tactile_skills.log.report import Comparison
-from tactile_skills.robot.mujoco_robot import MujocoRobot
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.plate_lamp import PlateLamp, PlateLampMechanism
 
 #: Cover: pull, tilt about ±y, and pull while tilting (seed A.3 §4.4: "a force in the z direction

@@ -62,9 +62,9 @@ from tactile_skills.log.recorder import Recorder, Recording
 from tactile_skills.log.report import Comparison
 from tactile_skills.motion.interpolation import min_jerk
 from tactile_skills.motion.teaching import closed_curve_dmp
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLayer, SafetyLimits
 from tactile_skills.sim.human import SimulatedHand
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.sim.surfaces import MovingPlate, PlateMotion
 from tactile_skills.sim.truth import ContactForceProbe

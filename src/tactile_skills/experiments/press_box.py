@@ -20,10 +20,10 @@ from tactile_skills.experiments.profiles import SENSING_HELP, sensing_option
 from tactile_skills.log.plots import save, shade_phases
 from tactile_skills.log.recorder import Recorder, Recording
 from tactile_skills.log.report import Comparison
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLayer
 from tactile_skills.robot.sensing import SensorConfig
 from tactile_skills.sim.fixtures import Box
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.sim.truth import ContactForceProbe
 from tactile_skills.skills.press import PressResult, PressSkill

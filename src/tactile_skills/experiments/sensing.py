@@ -31,10 +31,10 @@ from tactile_skills.experiments.press_box import TARE_TIME, press_once
 from tactile_skills.geometry.rotations import FloatArray, quat_from_euler, quat_multiply
 from tactile_skills.log.plots import save
 from tactile_skills.log.report import Comparison
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLayer
 from tactile_skills.robot.sensing import PROFILES, sensor_profile
 from tactile_skills.robot.state import RobotState
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.sim.truth import ContactForceProbe
 from tactile_skills.skills.base import SkillRun

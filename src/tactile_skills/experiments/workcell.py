@@ -22,7 +22,6 @@ from tactile_skills.errors import ConfigError
 from tactile_skills.experiments.base import ExperimentContext
 from tactile_skills.geometry.frames import Pose
 from tactile_skills.geometry.rotations import quat_from_euler, quat_multiply
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.sensing import SensorConfig
 from tactile_skills.sim.devices import (
     Device,
@@ -33,6 +32,7 @@ from tactile_skills.sim.devices import (
 )
 from tactile_skills.sim.devices.base import nominal_fixture
 from tactile_skills.sim.fixtures import Fixture
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.reach import Reach, TaskPoint
 from tactile_skills.sim.scene import Scene, SceneConfig
 from tactile_skills.skills.levering import (

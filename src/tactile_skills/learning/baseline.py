@@ -52,9 +52,9 @@ from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.learning.graph import EdgeKey
 from tactile_skills.learning.physical import GoalPredicate, MemoisedEnvironment, Snapshot, restore, snapshot
 from tactile_skills.learning.qlearning import Outcome, QLearner, QLearningConfig
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLayer, SafetyLimits
 from tactile_skills.robot.state import RobotState
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.skills.base import SkillRun
 from tactile_skills.skills.moves import hold, move_to
 

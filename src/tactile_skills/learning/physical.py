@@ -69,9 +69,9 @@ from tactile_skills.learning.graph_world import Execution
 from tactile_skills.learning.qlearning import GraphEnvironment, Outcome
 from tactile_skills.motion.cartesian_dmp import continuous_quats
 from tactile_skills.motion.interpolation import min_jerk
-from tactile_skills.robot.mujoco_robot import MujocoRobot
 from tactile_skills.robot.safety import SafetyLayer, SafetyLimits
 from tactile_skills.robot.state import RobotState
+from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.skills.base import SkillRun
 
 #: ``goal(p (3,), q (4,))``: the task's target state, on the measured pose.

@@ -3,7 +3,7 @@
 A real Franka estimates the external joint torque ``τ_ext`` from its link-side joint torque
 sensors ``τ_J`` and its *own* dynamic model, low-pass filters it (``tau_ext_hat_filtered``) and
 maps it through the Jacobian to the TCP wrench ``O_F_ext_hat_K``. The MuJoCo backend
-(:class:`~tactile_skills.robot.mujoco_robot.MujocoRobot`) reproduces that chain, with the
+(:class:`~tactile_skills.sim.mujoco_robot.MujocoRobot`) reproduces that chain, with the
 errors a real arm has, in three places:
 
 **1. The robot's model is not the plant** (:class:`ModelBasedEstimate`). The robot computes

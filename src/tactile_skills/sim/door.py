@@ -263,7 +263,7 @@ def _limit(joint: mujoco.MjsJoint, lo: float, hi: float, stiffness: float, dampi
 class DoorMechanism:
     """The runtime of a :class:`Door`: the hook's push-push cam and the ground truth for grading.
 
-    A :class:`~tactile_skills.robot.mujoco_robot.Mechanism`; the robot never sees it. The cam
+    A :class:`~tactile_skills.sim.mujoco_robot.Mechanism`; the robot never sees it. The cam
     state is the hook's set point (:attr:`lock_set`) and whether the handle has come back below
     half of its lift since the last throw (:attr:`armed`); it is not part of MuJoCo's state, so after
     a reset or a restored snapshot :meth:`set_lock` puts it (and the hook) right.

@@ -202,7 +202,7 @@ class Gearbox(Fixture):
 class GearboxMechanism:
     """The runtime of a :class:`Gearbox`: the detents and the ground truth for grading.
 
-    A :class:`~tactile_skills.robot.mujoco_robot.Mechanism`; the robot never sees it.
+    A :class:`~tactile_skills.sim.mujoco_robot.Mechanism`; the robot never sees it.
     """
 
     def __init__(self, gearbox: Gearbox, model: mujoco.MjModel, data: mujoco.MjData) -> None:

@@ -123,7 +123,7 @@ class Detent:
     Within ``width`` of a well ``w`` the joint feels ``f = −amplitude · sin(π (q − w) / width)``
     (N for a slide, N·m for a hinge; through ``qfrc_applied``), zero farther away: a restoring
     force that peaks at ``width / 2`` from the well and must be overcome to leave it. A
-    :class:`~tactile_skills.robot.mujoco_robot.Mechanism`.
+    :class:`~tactile_skills.sim.mujoco_robot.Mechanism`.
 
     Args:
         model: the compiled scene.

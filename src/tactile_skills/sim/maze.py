@@ -22,7 +22,7 @@ Geometry, all static:
   **key**: a floor tile flush with the plate in the key cell (body ``<name>_key``) with a touch
   sensor ``<name>_key_touch`` over its top face.
 
-:class:`MazeGate` (a :class:`~tactile_skills.robot.mujoco_robot.Mechanism`) opens the gate when
+:class:`MazeGate` (a :class:`~tactile_skills.sim.mujoco_robot.Mechanism`) opens the gate when
 the touch sensor feels the stylus pressing on the key tile — a contact force from the physics,
 not a message from the learner — by switching the gate's collisions off (it turns translucent).
 It stays open until the simulation is reset (time runs backwards) or :meth:`MazeGate.set_locked`
@@ -46,7 +46,7 @@ from tactile_skills.sim.fixtures import Fixture, add_box_geom, register_fixture
 from tactile_skills.sim.maze_layout import Cell, MazeLayout
 
 if TYPE_CHECKING:
-    from tactile_skills.robot.mujoco_robot import MujocoRobot
+    from tactile_skills.sim.mujoco_robot import MujocoRobot
 
 _PLATE_RGBA = (0.85, 0.85, 0.8, 1.0)
 _WALL_RGBA = (0.25, 0.35, 0.55, 1.0)
@@ -160,7 +160,7 @@ class Maze(Fixture):
 class MazeGate:
     """The lock of a maze: the gate opens once the stylus has pressed on the key tile.
 
-    A :class:`~tactile_skills.robot.mujoco_robot.Mechanism` for grading and for the world's
+    A :class:`~tactile_skills.sim.mujoco_robot.Mechanism` for grading and for the world's
     physics; skills never see it.
 
     Args:

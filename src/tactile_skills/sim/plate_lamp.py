@@ -293,7 +293,7 @@ class PlateLamp(Fixture):
 class SidePins:
     """The cover's clip: two side pins freed by a pull plus a twist (module docstring).
 
-    A :class:`~tactile_skills.robot.mujoco_robot.Mechanism`. Whether the pins hold is
+    A :class:`~tactile_skills.sim.mujoco_robot.Mechanism`. Whether the pins hold is
     ``data.eq_active`` itself, so a restored simulator snapshot restores the clip too.
 
     Attributes:
@@ -374,7 +374,7 @@ class SidePins:
 class PlateLampMechanism:
     """The runtime of a :class:`PlateLamp`: the side pins and the ground truth for grading.
 
-    A :class:`~tactile_skills.robot.mujoco_robot.Mechanism`; the robot never sees it.
+    A :class:`~tactile_skills.sim.mujoco_robot.Mechanism`; the robot never sees it.
     """
 
     def __init__(self, lamp: PlateLamp, model: mujoco.MjModel, data: mujoco.MjData) -> None:

@@ -2,7 +2,7 @@
 
 :class:`MovingPlate` is a rigid slab on a MuJoCo *mocap* body: the physics treats it as an
 immovable obstacle the robot presses on, while :class:`PlateMotion` (a sim-side
-:class:`~tactile_skills.robot.mujoco_robot.Mechanism`) moves it along ``z`` with minimum-jerk
+:class:`~tactile_skills.sim.mujoco_robot.Mechanism`) moves it along ``z`` with minimum-jerk
 legs — the surface under a polishing tool is lowered (contact is lost) and raised again. The
 robot learns of it only through its own force and position sensing.
 """

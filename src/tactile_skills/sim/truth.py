@@ -16,7 +16,7 @@ import numpy as np
 from tactile_skills.geometry.rotations import FloatArray
 
 if TYPE_CHECKING:
-    from tactile_skills.robot.mujoco_robot import MujocoRobot
+    from tactile_skills.sim.mujoco_robot import MujocoRobot
 
 
 class ContactForceProbe:

@@ -47,7 +47,7 @@ class VideoRecorder:
         self._renderers: dict[int, mujoco.Renderer] = {}
 
     def attach(self, robot: Any) -> None:
-        """Film ``robot`` (a :class:`~tactile_skills.robot.mujoco_robot.MujocoRobot`) from now on."""
+        """Film ``robot`` (a :class:`~tactile_skills.sim.mujoco_robot.MujocoRobot`) from now on."""
         robot.add_mechanism(_Camera(self, robot.model))
 
     def renderer(self, model: mujoco.MjModel) -> mujoco.Renderer:

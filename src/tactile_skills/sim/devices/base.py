@@ -49,7 +49,7 @@ DEVICE_DIR = "devices"
 
 
 class SimHandle(Protocol):
-    """What a device needs of a simulated robot (:class:`~tactile_skills.robot.mujoco_robot.MujocoRobot`)."""
+    """What a device needs of a simulated robot (:class:`~tactile_skills.sim.mujoco_robot.MujocoRobot`)."""
 
     scene: Scene
     model: mujoco.MjModel
@@ -188,7 +188,7 @@ class DeviceFixture(Fixture):
 class Device:
     """The runtime of a device: steps its latches and answers ground-truth questions.
 
-    A :class:`~tactile_skills.robot.mujoco_robot.Mechanism`; subclasses add the probes of their
+    A :class:`~tactile_skills.sim.mujoco_robot.Mechanism`; subclasses add the probes of their
     device (PCB pose, hinge angle, ...). For grading only: skills never see it.
 
     Args:
