@@ -22,13 +22,13 @@ from tactile_skills.geometry.frames import Pose
 from tactile_skills.geometry.rotations import matrix_from_quat
 from tactile_skills.log.recorder import Recording
 from tactile_skills.sim.devices import Hca, HcaDevice, load_exemplar
+from tactile_skills.skills.lever_detector import SuccessDetector
 from tactile_skills.skills.levering import (
     LeverConfig,
     Levering,
     LeverPoses,
     LeverResult,
     LeverTarget,
-    SuccessDetector,
     recall,
     remember,
 )
@@ -51,7 +51,7 @@ def lever(fx: Hca, offset_obj: tuple[float, float, float] = (0.0, 0.0, 0.0),
     assert isinstance(device, HcaDevice)
     truth = estimate_frame(fx, NO_NOISE, np.random.default_rng(0))
     frame = Pose(truth.p + truth.R @ np.asarray(offset_obj), truth.q)
-    skill = Levering(LeverTarget(frame, fx.gap_centre, fx.gap), config, dt=robot.dt)
+    skill = Levering(LeverTarget(frame, fx.gap_centre, fx.gap, fx.pcb_top, fx.wall_top), config, dt=robot.dt)
     run = loop.run(robot, skill, CartesianImpedance(), max_duration=90.0)
     assert run.completed and run.skill_result is not None and run.recording is not None
     return run.skill_result, run.recording, device
@@ -132,8 +132,9 @@ def test_a_descent_onto_the_pcb_is_searched_again_with_eq_25() -> None:
 
 def test_without_a_part_the_search_gives_up_at_its_limit() -> None:
     fx = hca("hca_b", 1)
-    cfg = LeverConfig(search_distance=0.006)
-    floor = fx.casing.floor_thickness  # vision 10 cm off to the side: the tip lands on the bare table
+    # vision 10 cm off to the side: the tip lands on the bare table (no touch-off: there is no part to touch)
+    cfg = LeverConfig(search_distance=0.006, touch_off=False)
+    floor = fx.casing.floor_thickness
     result, rec, device = lever(fx, offset_obj=(0.0, 0.1, -floor), config=cfg)
     assert not result.success and result.reason == "part_not_found"
     x_obj = matrix_from_quat(fx.quat)[:, 0]

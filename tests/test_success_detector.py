@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tactile_skills.skills.levering import SuccessDetector
+from tactile_skills.skills.lever_detector import SuccessDetector
 
 DT = 0.001
 M_MAX = 0.25

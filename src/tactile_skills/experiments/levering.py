@@ -177,7 +177,8 @@ def run_lever_trial(trial: LeverTrial, film: Callable[[MujocoRobot], None] | Non
     fx = trial.fixture
     nominal = trial.nominal or nominal_fixture(fx)
     assert isinstance(nominal, Hca)
-    target = LeverTarget(estimate_frame(fx, trial.noise, rng), nominal.gap_centre, nominal.gap)
+    target = LeverTarget(estimate_frame(fx, trial.noise, rng), nominal.gap_centre, nominal.gap,
+                         nominal.pcb_top, nominal.wall_top)
     skill = Levering(target, trial.config, trial.prior, seed=trial.seed, dt=robot.dt)
     controller = CartesianImpedance()
     sampler = _Sampler(skill, device)

@@ -35,10 +35,8 @@ from tactile_skills.sim.fixtures import Fixture
 from tactile_skills.sim.mujoco_robot import MujocoRobot
 from tactile_skills.sim.reach import Reach, TaskPoint
 from tactile_skills.sim.scene import Scene, SceneConfig
-from tactile_skills.skills.levering import (
-    ObjectFrame,
-)
 from tactile_skills.skills.lid import LidConfig
+from tactile_skills.skills.object_frame import ObjectFrame
 
 TABLE = {"type": "table", "name": "table", "pos": [0.55, 0.0, 0.0], "size": [0.6, 0.9, 0.04]}
 TABLE_TOP = 0.04

@@ -21,38 +21,68 @@ estimated object frame as A.7 eq. (1)–(2):
 * ``F_x`` — the tip pushing the part along +x, ``−(R_objᵀ f_ext)_x`` (N);
 * ``M_x`` — the environment's torque on the lever about the lever axis at the TCP (N·m); the
   fulcrum and the part resist the lever, so ``M_x < 0`` in contact (seed A.7 Fig. 4);
+  departure: the seed's eq. (29) and fulcrum test monitor ``M_x,0`` at the *flange* (A.7 §2.2,
+  §2.5). Both are the torque about an axis parallel to the fulcrum edge; at the flange it also
+  holds the tip force times the ~0.15 m from flange to tip, so every change of the force kept
+  on the part by eq. (27) would move it. At the tip the part's contact force has no moment, and
+  ``M_x`` is the fulcrum's reaction alone, which rises as the part resists and drops when it
+  lets go (the signal eq. (29) is after);
 * ``α`` — the lever angle: the blade's inclination below the object's horizontal plane (rad),
   90° for a vertical blade; it *decreases* while the lever presses the part.
 
+Sensing on a real arm
+---------------------
+The seed's thresholds assume a wrench that reads zero in free air and a tip that is where it
+was sent. Neither holds on a real Franka (the ``franka`` sensing profile,
+:mod:`tactile_skills.robot.sensing`): the estimate is off by a few newtons that change with the
+configuration, and joint stiction holds the impedance-controlled tip up to ~1.5 mm off its
+reference. Before every descent the skill therefore servoes the *measured* tip onto the start
+point (:func:`~tactile_skills.skills.moves.settle_on`) and tares the wrench there, still and in
+free air (:attr:`ObjectFrame.tare`); every force below is read relative to that baseline. These
+are departures from the seed's procedure, documented where they act:
+
 Algorithm (initial run, no memory)
 ----------------------------------
+0. Touch-off (not in the seed): the tip touches the part's top beside the gap, and the
+   object frame's height is corrected by the landing minus the part's nominal top height. A
+   vision height error of 1–3 mm is of the order of the 4–6 mm that tell a floor landing from
+   a part landing in step 1.
 1. §2.2 gap search: move ``approach_height`` above the estimated gap, descend along −z until
    ``F_z > F_max``. If the tip travelled less than ``d_z,min`` it stopped on the wall or the part
    instead of the housing's floor, and a new start is drawn, eq. (25):
    ``[x, y] = [x₀, y₀] + [ε_x, ε_y]``, ``ε ~ N(0, σ²)``, ``σ = research_sigma · gap_width / 2``;
    the walk is reflected back into one gap width around the vision estimate (beyond it the tip
    would find the table outside the casing, as deep as the floor; a clipped walk would stick
-   to the wall at its bound).
-2. Part contact: move along +x of the object until ``F_x > F_max``.
+   to the wall at its bound). Departure: along x the draw is centred on the middle of what is
+   left of that span after each landing has told, by its height against the nominal wall and
+   part tops, on which side of the gap it landed (a bisection with eq. (25)'s noise, σ capped
+   at a quarter of the span). With 1 mm vision and a blade that has 0.5 mm clearance on each
+   side of a 3 mm gap, the undirected walk of eq. (25) failed 25 re-searches in a row.
+2. Part contact: slide along +x of the object on the floor until ``F_x > F_max``, the tip kept on
+   the floor by force (eq. (27) along z, ``F_slide``). Departure: the seed moves the tip along x;
+   a fixed clearance above the floor point put the tip ~2 mm up after stiction had caught it,
+   and it then met the part's edge face, or climbed its top, instead of the edge from below.
 3. Fulcrum contact: turn about the lever axis through the tip (the reference put back on the
-   tip, so it is not pushed under the part) until ``M_x < −M_max``. The poses where the descent
-   began (``start``) and ended (``floor``) and the TCP pose now (``contact``) are kept in the
-   object frame.
+   tip, so it is not pushed under the part) until ``M_x − M̄_x < −M_max``, ``M̄_x`` the mean over
+   the first ``fulcrum_tare_deg`` of the turn (the joints' friction flips as they start to
+   turn). The poses where the descent began (``start``) and ended (``floor``) and the TCP pose
+   now (``contact``) are kept in the object frame.
 4. §2.3 levering: the lever angle follows eq. (26) about the lever axis,
    ``φ(t) = g(t) + A sin(2π t / t_c)``, ``g(t) = offset_gain · A t / t_c``, while velocity-resolved
    force control, eq. (27)–(28), ``ẋ = k_F (F_d − F_x)``, ``x ← x + ẋ Δt``, keeps ``F_d`` on the
    part (``y``, ``z`` of the tip stay constant). The rotational stiffness ``lever_stiffness``
    turns the angle the part withholds into torque, so a growing amplitude presses harder.
-5. Success (:class:`SuccessDetector`): eq. (29), a drop of the resisting torque by more than
-   ``M_max`` within the window ``t_w`` while the lever moves into the part (``α`` decreasing),
+5. Success (:class:`~tactile_skills.skills.lever_detector.SuccessDetector`): eq. (29), a drop of
+   the resisting torque by more than ``M_max`` within the window ``t_w`` while the lever moves
+   into the part (``α`` decreasing),
    or the lever angle passing ``α_max`` (a loose part that never resisted). The amplitude
    reached, ``g(t) + A``, is the result's ``amplitude``. After a torque drop the push in
    progress is finished (a part held by several latches may have let go of one first).
 
 Adapted run (§2.4, with a :class:`LeverPrior` from the skill memory)
 --------------------------------------------------------------------
-Move to the recorded start, then at ``adapted_speed`` down the gap to the recorded floor point
-and into the recorded contact, ``contact_backoff`` short of it, with a short turn until the
+Move to the recorded start (the wrench tared there), then at ``adapted_speed`` down the gap to the
+recorded floor point and into the recorded contact, ``contact_backoff`` short of it, with a short turn until the
 blade leans on the fulcrum (all mapped through the current estimate of the object frame;
 the straight line from the start to the contact would cut through the part's edge, under
 which the tip reaches), and lever with eq. (26) at the recorded amplitude and the shorter cycle
@@ -80,7 +110,6 @@ from typing import Literal
 
 import mujoco
 import numpy as np
-from numpy.typing import ArrayLike
 from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt, model_validator
 
 from tactile_skills.config import Config
@@ -89,23 +118,19 @@ from tactile_skills.geometry.frames import Pose
 from tactile_skills.geometry.rotations import (
     FloatArray,
     matrix_from_quat,
-    quat_conjugate,
-    quat_from_rotvec,
-    quat_multiply,
 )
 from tactile_skills.robot.state import RobotState
 from tactile_skills.skills.base import SkillRun
-from tactile_skills.skills.moves import hold, move_to, move_until
+from tactile_skills.skills.lever_detector import SuccessDetector, Verdict
+from tactile_skills.skills.moves import hold, move_to, move_until, settle_on
+from tactile_skills.skills.object_frame import DOWN_OBJ, ObjectFrame
+from tactile_skills.skills.tare import tare
 from tactile_skills.store.memory import ContactPose, NotInMemoryError, SkillMemory
 
 #: Skill name in the skill memory.
 SKILL = "levering"
-#: TCP orientations in the object frame with the blade straight down its gap: π about object x
-#: (TCP x = object x), and the same turned by π about the blade (TCP x = −object x).
-DOWN_OBJ: tuple[FloatArray, FloatArray] = (np.array([0.0, 1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0, 0.0]))
 _M_Y = 4  # index of the torque about the TCP y axis in a TCP-frame wrench
 
-Verdict = Literal["torque_drop", "lever_angle"]
 Failure = Literal["gap_not_found", "part_not_found", "fulcrum_not_found", "no_release"]
 
 
@@ -119,11 +144,29 @@ class LeverConfig(Config):
         research_sigma: σ of eq. (25) as a fraction of the half gap width.
         max_researches: re-searches before giving up.
         descend_speed, search_speed: descent and +x speeds (m/s).
-        floor_clearance: the tip is lifted this far off the floor before the +x search (m).
+        position_tolerance, settle_time: before each descent the measured tip is servoed onto
+            the start point (:func:`~tactile_skills.skills.moves.settle_on`) to within
+            ``position_tolerance`` (m), for at most ``settle_time`` (s): an impedance-controlled
+            arm stops short of its reference by up to ~1.5 mm (``franka`` sensing profile),
+            more than the blade's clearance in a 3 mm gap.
+        touch_off, touch_inset: before the first descent into the gap, touch the part's top
+            ``touch_inset`` (m) beyond the gap's nominal +x side and move the object frame's
+            origin along its z by the landing height minus the nominal part top: vision's height
+            error (1 mm σ and more) is of the order of the part's 4–6 mm standing above the floor
+            that tells a floor landing from a part landing. A landing more than
+            ``touch_max_correction`` (m) off the nominal top hit something else and is ignored.
+        tare_time: the wrench estimate is averaged this long, still and in free air above the
+            gap, as the baseline of every later reading (s); see "Sensing on a real arm".
+        slide_force, k_fz: the part search slides along the floor with the force ``slide_force``
+            kept on it (N) by the velocity-resolved force control of eq. (27) along z with the
+            gain ``k_fz`` (m/(N·s)).
+        slide_settle: time the z force control gets on the floor before the slide starts (s).
         search_distance: +x travel without contact that ends the part search (m).
         rotate_speed_deg: turning speed of the fulcrum search (deg/s).
         fulcrum_angle_max_deg: turn without fulcrum contact that ends the search (deg).
         m_max: ``M_max``, the fulcrum-contact torque and the drop of eq. (29) (N·m).
+        fulcrum_tare_deg: the fulcrum torque is read relative to its mean over the first
+            ``fulcrum_tare_deg`` of the turn (deg), when the blade does not yet lean on the wall.
     Levering (§2.3):
         amplitude_deg: ``A`` (deg), 10 in the seed.
         cycle_time: ``t_c`` (s), 3 in the seed.
@@ -161,11 +204,20 @@ class LeverConfig(Config):
     max_researches: NonNegativeInt = Field(25, le=500)
     descend_speed: PositiveFloat = Field(0.008, le=0.05)
     search_speed: PositiveFloat = Field(0.004, le=0.05)
-    floor_clearance: float = Field(0.0005, ge=0.0, le=0.005)
+    tare_time: PositiveFloat = Field(0.2, le=5.0)
+    position_tolerance: PositiveFloat = Field(0.00015, le=0.005)
+    settle_time: PositiveFloat = Field(1.5, le=10.0)
+    slide_force: PositiveFloat = Field(1.0, le=20.0)
+    k_fz: PositiveFloat = Field(0.005, le=0.1)
+    slide_settle: PositiveFloat = Field(0.4, le=5.0)
+    touch_off: bool = True
+    touch_inset: PositiveFloat = Field(0.005, le=0.05)
+    touch_max_correction: PositiveFloat = Field(0.004, le=0.02)
     search_distance: PositiveFloat = Field(0.008, le=0.05)
     rotate_speed_deg: PositiveFloat = Field(6.0, le=60.0)
     fulcrum_angle_max_deg: PositiveFloat = Field(35.0, le=80.0)
     m_max: PositiveFloat = Field(0.25, le=10.0)
+    fulcrum_tare_deg: PositiveFloat = Field(1.0, le=10.0)
     amplitude_deg: PositiveFloat = Field(10.0, le=45.0)
     cycle_time: PositiveFloat = Field(3.0, le=60.0)
     offset_gain: float = Field(0.1, ge=0.0, le=2.0)
@@ -191,6 +243,9 @@ class LeverConfig(Config):
 
     @model_validator(mode="after")
     def _consistent(self) -> LeverConfig:
+        if self.fulcrum_tare_deg >= self.fulcrum_angle_max_deg:
+            raise ValueError(f"fulcrum_tare_deg {self.fulcrum_tare_deg} must be below fulcrum_angle_max_deg "
+                             f"{self.fulcrum_angle_max_deg}")
         if self.d_z_min >= self.approach_height:
             raise ValueError(f"d_z_min {self.d_z_min} m must be below approach_height {self.approach_height} m")
         k = self.stiffness
@@ -207,17 +262,22 @@ class LeverConfig(Config):
 
 @dataclass(frozen=True)
 class LeverTarget:
-    """What vision tells the skill about the device — estimates, not truth.
+    """What the cell knows about the device: the pose from vision, dimensions from the type's
+    nominal (CAD) drawing — estimates, not the exemplar's truth.
 
     Attributes:
         frame: estimated pose of the object frame in ``O``.
-        gap: estimated centre of the gap on the housing's floor, in the object frame (m).
-        gap_width: estimated width of the gap along the object's x axis (m).
+        gap: nominal centre of the gap on the housing's floor, in the object frame (m).
+        gap_width: nominal width of the gap along the object's x axis (m).
+        part_top: nominal height of the part's top, object frame z (m).
+        wall_top: nominal height of the wall's top (the fulcrum), object frame z (m).
     """
 
     frame: Pose
     gap: tuple[float, float, float]
     gap_width: float
+    part_top: float
+    wall_top: float
 
 
 @dataclass(frozen=True)
@@ -290,139 +350,6 @@ def reflect_into(point: FloatArray, centre: FloatArray, half_width: float) -> Fl
         offset = np.where(offset < -half_width, -2 * half_width - offset, offset)
     np.add(centre, np.clip(offset, -half_width, half_width), out=point)
     return point
-
-
-class ObjectFrame:
-    """An estimated object frame and the robot's sensing re-expressed in it (seed A.7 eq. (1)–(5)).
-
-    Args:
-        pose: the (vision) estimate of the object frame in ``O``.
-        wrench_source: ``estimate`` — the robot's Jacobian estimate ``K_F_ext_hat_K`` — or
-            ``ft_sensor``, the flange F/T sensor (both at the TCP, in the TCP frame).
-
-    Attributes:
-        p, q, R: the frame's origin (m), orientation (w, x, y, z) and rotation matrix in ``O``.
-    """
-
-    def __init__(self, pose: Pose, wrench_source: Literal["estimate", "ft_sensor"] = "estimate") -> None:
-        self.pose = pose
-        self.p = np.asarray(pose.p, dtype=float)
-        self.q = np.asarray(pose.q, dtype=float)
-        self.R = pose.R
-        self.ft = wrench_source == "ft_sensor"
-        self._f = np.zeros(3)
-        self._f_obj = np.zeros(3)
-        self._d = np.zeros(3)
-
-    def wrench_tcp(self, state: RobotState) -> FloatArray:
-        """The environment's wrench on the tool at the TCP, TCP frame (N, N·m), ``(6,)``."""
-        return state.wrench_ft_tcp if self.ft else state.wrench_ext_tcp
-
-    def force(self, state: RobotState) -> FloatArray:
-        """The environment's force on the tool in the object frame (N), ``(3,)``; a reused buffer.
-        Eq. (1)–(2): ``f_obj = R_objᵀ R_tcp f_tcp``."""
-        np.dot(state.R, self.wrench_tcp(state)[:3], out=self._f)
-        return np.dot(self.R.T, self._f, out=self._f_obj)
-
-    def local(self, p: FloatArray, out: FloatArray | None = None) -> FloatArray:
-        """A point of ``O`` in the object frame (m), ``(3,)``; ``out`` may alias ``p``."""
-        out = np.empty(3) if out is None else out
-        np.subtract(p, self.p, out=self._d)
-        return np.dot(self.R.T, self._d, out=out)
-
-    def point(self, p_obj: ArrayLike) -> FloatArray:
-        """A point of the object frame in ``O`` (m), eq. (5)."""
-        return self.pose.apply(np.asarray(p_obj, dtype=float))
-
-    def orientation(self, q_obj: ArrayLike) -> FloatArray:
-        """An orientation given in the object frame, in ``O``."""
-        return quat_multiply(self.q, np.asarray(q_obj, dtype=float))
-
-    def pose_of(self, p: FloatArray, quat: FloatArray) -> ContactPose:
-        """A TCP pose in ``O`` as a :class:`ContactPose` in the object frame."""
-        return ContactPose.of(self.local(p), quat_multiply(quat_conjugate(self.q), quat))
-
-    def grip(self, quat_now: FloatArray, turn: float = 0.0) -> FloatArray:
-        """The tool straight down the object's −z with TCP x = ±object x — of the two, the one
-        nearer ``quat_now`` — its tip then turned by ``turn`` (rad) toward −x of the object."""
-        options = [self.orientation(quat_multiply(q, quat_from_rotvec([0.0, sign * turn, 0.0])))
-                   for q, sign in zip(DOWN_OBJ, (-1.0, 1.0), strict=True)]
-        return max(options, key=lambda q: abs(float(q @ quat_now)))
-
-    def from_pose(self, pose: ContactPose) -> tuple[FloatArray, FloatArray]:
-        """A :class:`ContactPose` of the object frame as position and orientation in ``O``."""
-        return self.point(pose.position), self.orientation(pose.quat)
-
-
-class SuccessDetector:
-    """Seed A.7 eq. (29) and the loose-part condition, sample by sample.
-
-    The resisting torque ``R = −M_x`` is kept over the sliding window ``W = {t_k − t_w … t_k}``,
-    restricted to the current push: it empties whenever the commanded stroke turns toward the
-    part (``pushing`` rises), and stops counting ``grace`` seconds after the stroke turned back.
-    Success is declared when
-
-    * ``max_W R − R(t_k) > M_max`` while the lever angle decreases (``α̇ < −rate_tol``, the lever
-      moving into the part) — eq. (29) with the minimum taken after the maximum: a sharp drop
-      shortly after a peak (seed 5.2). A push's own rise (the maximum after the minimum), the
-      return stroke (α increasing) and the unloading at the top of a stroke against a part that
-      still holds (α not decreasing) do not count; a part that gives way lets the loaded lever
-      spring forward, so a release at the top of a stroke (within ``grace``) still counts; or
-    * the lever angle passes ``α_max`` (``α < α_max``): the part was loose and never resisted.
-
-    Args:
-        m_max: ``M_max`` (N·m).
-        window: ``t_w`` (s).
-        dt: sample period (s).
-        rate_tol: how fast the lever angle must fall to count as decreasing (rad/s).
-        grace: how long after a push the window still counts (s).
-
-    Attributes:
-        drop: ``max_W R − R(t_k)`` of the last sample (N·m).
-    """
-
-    def __init__(self, m_max: float, window: float, dt: float, rate_tol: float, grace: float = 0.25) -> None:
-        self.m_max = float(m_max)
-        self.rate_tol = float(rate_tol)
-        self._buf = np.full(max(1, round(window / dt)), -np.inf)
-        self._grace = max(0, round(grace / dt))
-        self._k = 0
-        self._since_push = 0
-        self._pushing = False
-        self.alpha_max = -math.inf
-        self.drop = 0.0
-
-    def reset(self, alpha_max: float) -> None:
-        """Start a levering action whose loose-part angle is ``alpha_max`` (rad)."""
-        self._buf.fill(-np.inf)
-        self._pushing = False
-        self._since_push = 0
-        self.alpha_max = float(alpha_max)
-        self.drop = 0.0
-
-    def update(self, m_x: float, pushing: bool, alpha: float, alpha_rate: float) -> Verdict | None:
-        """Feed one sample.
-
-        Args:
-            m_x: ``M_x`` (N·m).
-            pushing: the commanded stroke goes toward the part (``φ̇ > 0``).
-            alpha: the measured lever angle ``α`` (rad).
-            alpha_rate: its rate ``α̇`` (rad/s).
-        """
-        if alpha < self.alpha_max:
-            return "lever_angle"
-        if pushing and not self._pushing:
-            self._buf.fill(-np.inf)
-        self._pushing = pushing
-        self._since_push = 0 if pushing else self._since_push + 1
-        if self._since_push > self._grace:
-            self.drop = 0.0
-            return None
-        resist = -m_x
-        self._buf[self._k] = resist
-        self._k = (self._k + 1) % self._buf.size
-        self.drop = float(self._buf.max()) - resist
-        return "torque_drop" if self.drop > self.m_max and alpha_rate < -self.rate_tol else None
 
 
 class _Trace:
@@ -580,6 +507,7 @@ class Levering:
         p_s, q_s = self.frame.from_pose(poses.start)
         self._grip(q_s)
         state = yield from move_to(ref, state, p_s, q_s, speed=0.15, phase="approach")
+        state, _ = yield from tare(ref, state, cfg.tare_time, into=self.frame.tare)
         self._t_action = state.t
         p_f, q_f = self.frame.from_pose(poses.floor)
         self._phase(ref, state, "to_contact")
@@ -609,37 +537,42 @@ class Levering:
     def _search(self, ref: Reference,
                 state: RobotState) -> SkillRun[tuple[RobotState, LeverPoses | Failure]]:
         cfg = self.config
-        gap = np.asarray(self.target.gap, dtype=float)
-        sigma = cfg.research_sigma * self.target.gap_width / 2.0
+        target = self.target
+        gap = np.asarray(target.gap, dtype=float)
+        sigma = cfg.research_sigma * target.gap_width / 2.0
         xy = gap[:2].copy()
+        x_bounds = [gap[0] - target.gap_width, gap[0] + target.gap_width]  # where the gap can be
+        split = 0.5 * (target.part_top + target.wall_top)
         self._q_down = self.frame.grip(state.quat)
         self._grip(self._q_down)
+        if cfg.touch_off:
+            touch = (gap[0] + target.gap_width / 2 + cfg.touch_inset, gap[1], gap[2] + cfg.approach_height)
+            state, _, landed = yield from self._descend(ref, state, np.asarray(touch), "approach")
+            if landed is not None and abs(landed - target.part_top) <= cfg.touch_max_correction:
+                self.frame.shift(self._R_obj[:, 2] * (landed - target.part_top))
+            state = yield from move_to(ref, state, self.frame.point(touch), speed=0.1)
         while True:
             start_obj = np.array([xy[0], xy[1], gap[2] + cfg.approach_height])
             p_start = self.frame.point(start_obj)
-            phase = "research" if self._researches else "approach"
-            state = yield from move_to(ref, state, p_start, self._q_down, speed=0.1, phase=phase)
-            state = yield from hold(ref, state, 0.2)
-            self._t_action = min(self._t_action, state.t)
-            self._phase(ref, state, "descend")
-            state, hit = yield from move_until(ref, state, -cfg.descend_speed * self._R_obj[:, 2],
-                                               self._floor_contact, cfg.approach_height + 0.01)
-            travel = float(self._R_obj[:, 2] @ (p_start - state.p))
-            if hit and travel >= cfg.d_z_min:
+            state, travel, landed = yield from self._descend(ref, state, start_obj,
+                                                             "research" if self._researches else "approach")
+            if landed is not None and travel >= cfg.d_z_min:
                 break
             if self._researches >= cfg.max_researches:
                 return state, "gap_not_found"
             self._researches += 1
+            if landed is not None:
+                self._narrow(x_bounds, float(xy[0]), landed > split)
             xy += self._rng.normal(0.0, sigma, 2)
-            reflect_into(xy, gap[:2], self.target.gap_width)
+            reflect_into(xy, gap[:2], target.gap_width)
+            width = x_bounds[1] - x_bounds[0]
+            xy[0] = 0.5 * (x_bounds[0] + x_bounds[1]) + self._rng.normal(0.0, min(sigma, width / 4.0))
+            xy[0] = min(max(xy[0], x_bounds[0]), x_bounds[1])
             self._phase_times.setdefault("research", state.t - self._t0)
         start = self.frame.pose_of(p_start, self._q_down)
         floor = self.frame.pose_of(state.p, state.quat)
         self._phase(ref, state, "part_search")
-        ref.p_d[:] = state.p + cfg.floor_clearance * self._R_obj[:, 2]
-        state = yield from hold(ref, state, 0.2)
-        state, touched = yield from move_until(ref, state, cfg.search_speed * self._R_obj[:, 0], self._part_contact,
-                                               cfg.search_distance)
+        state, touched = yield from self._slide_to_part(ref, state)
         if not touched:
             return state, "part_not_found"
         self._phase(ref, state, "fulcrum_search")
@@ -650,28 +583,99 @@ class Levering:
             return state, "fulcrum_not_found"
         return state, LeverPoses(start, floor, self.frame.pose_of(state.p, state.quat))
 
+    def _descend(self, ref: Reference, state: RobotState, start_obj: FloatArray,
+                 phase: str) -> SkillRun[tuple[RobotState, float, float | None]]:
+        """To ``start_obj`` (object frame), the measured tip servoed onto it, the wrench tared,
+        then down along −z until ``F_z > F_max``. Returns ``(state, travel, landed)``: the
+        tip's travel from where it measurably started (m) and the height it stopped at
+        (object frame z, m; ``None``: nothing was touched)."""
+        cfg = self.config
+        p_start = self.frame.point(start_obj)
+        state = yield from move_to(ref, state, p_start, self._q_down, speed=0.1, phase=phase)
+        state, _ = yield from settle_on(ref, state, p_start, cfg.position_tolerance, cfg.settle_time)
+        state, _ = yield from tare(ref, state, cfg.tare_time, into=self.frame.tare, phase=None)
+        self._t_action = min(self._t_action, state.t)
+        self._phase(ref, state, "descend")
+        p_top = state.p.copy()  # where the tip is, not where it was sent: the arm sags
+        state, hit = yield from move_until(ref, state, -cfg.descend_speed * self._R_obj[:, 2],
+                                           self._floor_contact, cfg.approach_height + 0.01)
+        travel = float(self._R_obj[:, 2] @ (p_top - state.p))
+        return state, travel, float(self.frame.local(state.p)[2]) if hit else None
+
+    def _narrow(self, bounds: list[float], x: float, on_wall: bool) -> None:
+        """Directed re-search along x: a descent that stopped short at ``x`` landed on the wall's
+        top (the gap lies toward +x) or on the part's top (toward −x), told apart by the landing
+        height against the nominal heights. The next start is drawn about the middle of what is
+        left. If misreadings leave less than the blade's clearance, the bounds start over."""
+        if on_wall:
+            bounds[0] = max(bounds[0], x)
+        else:
+            bounds[1] = min(bounds[1], x)
+        if bounds[1] - bounds[0] < 0.1 * self.target.gap_width:
+            gap_x, w = self.target.gap[0], self.target.gap_width
+            bounds[:] = [gap_x - w, gap_x + w]
+
     def _floor_contact(self, state: RobotState) -> bool:
         return bool(self.signals[1] > self.config.f_max)
 
-    def _part_contact(self, state: RobotState) -> bool:
-        return bool(self.signals[0] > self.config.f_max)
+    def _slide_to_part(self, ref: Reference, state: RobotState) -> SkillRun[tuple[RobotState, bool]]:
+        """Slide the tip along the floor toward +x until ``F_x > F_max`` (the part's edge).
+
+        The tip is kept on the floor by force, not by position: eq. (27) applied along z,
+        ``ż = k_Fz (F_z − F_slide)``. A position reference a fixed clearance above the floor
+        point fails on a real arm: after the impact of the descent, joint stiction holds the
+        tip up to ~2 mm off its reference, and the tip then meets the part's edge face, or
+        its top, instead of the edge from below. Returns ``(state, touched)``.
+        """
+        cfg = self.config
+        z_axis, x_axis = self._R_obj[:, 2], self._R_obj[:, 0]
+        ref.p_d[:] = state.p  # release the impact; the force control presses the tip back down
+        ref.twist_d[:] = 0.0
+        step = cfg.search_speed * self.dt
+        t_slide = state.t + cfg.slide_settle
+        travelled = 0.0
+        sig = self.signals
+        while True:
+            if state.t >= t_slide:
+                if sig[0] > cfg.f_max:
+                    ref.twist_d[:] = 0.0
+                    return state, True
+                if travelled >= cfg.search_distance:
+                    ref.twist_d[:] = 0.0
+                    return state, False
+                ref.p_d += step * x_axis
+                travelled += step
+                np.multiply(x_axis, cfg.search_speed, out=ref.twist_d[:3])
+            ref.p_d += (cfg.k_fz * (float(sig[1]) - cfg.slide_force) * self.dt) * z_axis
+            state = yield ref
 
     def _turn_until_fulcrum(self, ref: Reference, state: RobotState, speed_deg: float,
                             max_deg: float) -> SkillRun[tuple[RobotState, bool]]:
         """Turn the reference about the lever axis through the tip at ``speed_deg`` (deg/s) until
-        ``M_x < −M_max``; ``False`` if ``max_deg`` passed first."""
+        ``M_x − M̄_x < −M_max``; ``False`` if ``max_deg`` passed first.
+
+        ``M̄_x`` is the mean of ``M_x`` over the first ``fulcrum_tare_deg`` of the turn: the
+        joints' friction flips as they start to turn, and on a real arm that moves the
+        estimated torque by as much as ``M_max`` (±0.46 N·m measured with the ``franka``
+        sensing profile in free air), so the still tare before the descent is not its zero."""
         cfg = self.config
         q0 = ref.quat_d.copy()
         rate = math.radians(speed_deg)
         beta_max = math.radians(max_deg)
+        beta_tare = math.radians(cfg.fulcrum_tare_deg)
         self._set_axis(q0)
         ref.twist_d[3:] = self._axis_O * rate
         t0 = state.t
+        base_sum, base_n = 0.0, 0
         while True:
-            if self.signals[2] < -cfg.m_max:
+            beta = rate * (state.t - t0)
+            m_x = float(self.signals[2])
+            if beta <= beta_tare or base_n == 0:
+                base_sum += m_x
+                base_n += 1
+            elif m_x - base_sum / base_n < -cfg.m_max:
                 ref.twist_d[:] = 0.0
                 return state, True
-            beta = rate * (state.t - t0)
             if beta > beta_max:
                 ref.twist_d[:] = 0.0
                 return state, False

@@ -43,8 +43,9 @@ from tactile_skills.geometry.frames import Pose
 from tactile_skills.geometry.rotations import FloatArray, quat_from_rotvec
 from tactile_skills.robot.state import RobotState
 from tactile_skills.skills.base import SkillRun
-from tactile_skills.skills.levering import ObjectFrame
 from tactile_skills.skills.moves import hold, move_to
+from tactile_skills.skills.object_frame import ObjectFrame
+from tactile_skills.skills.tare import tare
 
 LidReason = Literal["released", "no_contact", "no_release"]
 
@@ -74,6 +75,9 @@ class LidConfig(Config):
         max_contacts: episodes of force control (restarts) before giving up.
         max_press_time: pressing time without release before giving up (s).
         stiffness: Cartesian stiffness (N/m ×3, N·m/rad ×3), isotropic per block.
+        tare_time: the wrench estimate is averaged this long, still and in free air, before each
+            contact, as the baseline the contact forces are read against (s): a real arm's
+            estimate is off by a few newtons (:mod:`tactile_skills.skills.tare`).
     """
 
     tilt_deg: float = Field(20.0, ge=0.0, le=60.0)
@@ -97,6 +101,7 @@ class LidConfig(Config):
     max_contacts: PositiveInt = Field(6, le=100)
     max_press_time: PositiveFloat = Field(20.0, le=300.0)
     stiffness: tuple[float, float, float, float, float, float] = (1000.0, 1000.0, 1000.0, 150.0, 150.0, 150.0)
+    tare_time: PositiveFloat = Field(0.2, le=5.0)
 
 
 @dataclass(frozen=True)
@@ -171,6 +176,7 @@ class LidOpening:
         above = outside + np.array([0.0, 0.0, 0.02])
         state = yield from move_to(ref, state, self.frame.point(above), quat, speed=0.1)
         state = yield from move_to(ref, state, self.frame.point(outside), speed=0.05)
+        state, _ = yield from tare(ref, state, cfg.tare_time, into=self.frame.tare)
         state = yield from move_to(ref, state, self.frame.point(under), speed=0.02, phase="slide_in")
         contacts, peak, rise = 0, 0.0, 0.0
         p_contact = self.frame.point(under)

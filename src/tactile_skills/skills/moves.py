@@ -75,3 +75,36 @@ def move_until(ref: Reference, state: RobotState, velocity: FloatArray, stop: Ca
             return state, False
         ref.p_d[:] = start + v * (state.t - t0)
         state = yield ref
+
+
+def settle_on(ref: Reference, state: RobotState, p_goal: FloatArray, tolerance: float, max_time: float,
+              gain: float = 4.0, mask: FloatArray | None = None) -> SkillRun[tuple[RobotState, bool]]:
+    """Bring the *measured* TCP onto ``p_goal`` (m, ``(3,)`` in ``O``) by integral action on the reference.
+
+    An impedance-controlled arm stops short of its reference by the force its unmodelled
+    gravity and its joint stiction hold against the stiffness (on a real arm up to ~1.5 mm at
+    1000 N/m); the encoders still measure where the tip is. Each tick
+
+        p_d ← p_d + gain · P (p_goal − p) Δt,        P = diag(mask)
+
+    (``gain`` in 1/s; ``mask`` selects the axes of ``O`` that are servoed, default all) until
+    ``‖P (p_goal − p)‖ < tolerance`` (m) or ``max_time`` (s) has passed. Returns
+    ``(state, settled)``.
+    """
+    goal = np.asarray(p_goal, dtype=float)
+    axes = np.ones(3) if mask is None else np.asarray(mask, dtype=float)
+    err = np.zeros(3)
+    ref.twist_d[:] = 0.0
+    ref.accel_d[:] = 0.0
+    t0 = state.t
+    t_last = state.t
+    while True:
+        np.subtract(goal, state.p, out=err)
+        err *= axes
+        if float(np.linalg.norm(err)) < tolerance:
+            return state, True
+        if state.t - t0 >= max_time:
+            return state, False
+        ref.p_d += (gain * (state.t - t_last)) * err
+        t_last = state.t
+        state = yield ref

@@ -46,8 +46,9 @@ from tactile_skills.geometry.frames import Pose
 from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.robot.state import RobotState
 from tactile_skills.skills.base import SkillRun
-from tactile_skills.skills.levering import ObjectFrame
 from tactile_skills.skills.moves import move_to, move_until
+from tactile_skills.skills.object_frame import ObjectFrame
+from tactile_skills.skills.tare import tare
 
 RockReason = Literal["free", "lost", "no_release"]
 
@@ -73,6 +74,9 @@ class RockConfig(Config):
         end_reach: extra reach of the touch at the ends, where the battery may have swung away (m).
         max_impulses: impulses before giving up.
         stiffness: Cartesian stiffness (N/m ×3, N·m/rad ×3), isotropic per block.
+        tare_time: the wrench estimate is averaged this long, still and in free air, before each
+            contact, as the baseline the contact forces are read against (s): a real arm's
+            estimate is off by a few newtons (:mod:`tactile_skills.skills.tare`).
     """
 
     peg_radius: PositiveFloat = Field(0.0015, le=0.02)
@@ -91,6 +95,7 @@ class RockConfig(Config):
     end_reach: PositiveFloat = Field(0.01, le=0.05)
     max_impulses: PositiveInt = Field(40, le=500)
     stiffness: tuple[float, float, float, float, float, float] = (1000.0, 1000.0, 1000.0, 150.0, 150.0, 150.0)
+    tare_time: PositiveFloat = Field(0.2, le=5.0)
 
 
 @dataclass(frozen=True)
@@ -207,6 +212,7 @@ class Rocking:
             state = yield from move_to(ref, state, self.frame.point(up), self._quat, speed=0.08)
             state = yield from move_to(ref, state, self.frame.point([side_x, y, hop_z]), speed=0.08)
             state = yield from move_to(ref, state, self.frame.point([side_x, y, push_z]), speed=0.05)
+            state, _ = yield from tare(ref, state, cfg.tare_time, into=self.frame.tare)
             np.multiply(self.frame.R[:, 0], -side, out=self._d)
             self._side = self.signals[3] = side
             state, touched = yield from move_until(ref, state, cfg.touch_speed * self._d, self._touching, reach,

@@ -165,6 +165,11 @@ class Hca(DeviceFixture):
         return self.casing.floor_thickness + self.casing.wall_height
 
     @property
+    def pcb_top(self) -> float:
+        """z of the PCB's top at rest (m)."""
+        return self.floor_top + self.pcb.elevation + self.pcb.thickness
+
+    @property
     def pcb_centre(self) -> tuple[float, float, float]:
         """Rest position of the PCB's centre (m)."""
         p = self.pcb
