@@ -123,7 +123,7 @@ def test_an_unknown_profile_in_a_scene_file_names_the_file_in_one_line(tmp_path:
 
 
 def test_a_robot_with_other_friction_than_its_scene_gets_its_own_plant() -> None:
-    scene = Scene.from_config(SceneConfig())
+    scene = Scene.from_config(SceneConfig(sensors=sensor_profile("ideal")))
     robot = MujocoRobot(scene, sensors=sensor_profile("franka"))
     assert robot.model is not scene.model
     np.testing.assert_array_equal(robot.model.dof_frictionloss[:N_JOINTS], PROFILES["franka"]["friction_coulomb"])
@@ -138,7 +138,7 @@ def test_a_robot_with_other_friction_than_its_scene_gets_its_own_plant() -> None
 
 
 def test_ideal_is_the_physics_external_torque_through_the_seeded_noise_and_filter() -> None:
-    robot = make_robot(tool={"type": "probe"}, fixtures=FREE, seed=3)
+    robot = make_robot(tool={"type": "probe"}, fixtures=FREE, seed=3, sensors={"profile": "ideal"})
     assert robot.estimator is None and robot.model.dof_frictionloss.max() == 0.0
     robot.add_mechanism(Push(robot.model.body("tool").id))
     # The same chain, built independently: physics torque + N(0, 0.02) from the seed, 100 Hz.

@@ -382,7 +382,7 @@ def learn_then_reuse(ctx: ExperimentContext, devices: dict[str, list[tuple[str, 
 def levering(ctx: ExperimentContext) -> ExperimentOutput:
     """Every packaged exemplar of the three HCA types and --set count=N randomised exemplars per
     type (default 34; --set types=hca_a,hca_b, --set device=FILE for a user's HCA file) are levered
-    twice from a noisy vision estimate (--set noise=<σ in mm and deg>, default 0.2): first by the
+    twice from a noisy vision estimate (--set noise=<σ in mm and deg>, default 1): first by the
     adaptive skill (contact search of §2.2, sinusoid with growing amplitude of §2.3), then — with
     the skill memory learned on the type's first device — by the adapted skill (§2.4: straight
     to the recorded contact, recorded amplitude, t_c = 1.5 s). Graded from the simulator's latches

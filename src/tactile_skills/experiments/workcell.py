@@ -58,9 +58,9 @@ class VisionNoise(Config):
         yaw_std_deg: about the vertical (deg).
     """
 
-    position_std: NonNegativeFloat = Field(0.0002, le=0.01)
-    height_std: NonNegativeFloat = Field(0.0002, le=0.01)
-    yaw_std_deg: NonNegativeFloat = Field(0.2, le=10.0)
+    position_std: NonNegativeFloat = Field(0.001, le=0.01)
+    height_std: NonNegativeFloat = Field(0.001, le=0.01)
+    yaw_std_deg: NonNegativeFloat = Field(1.0, le=10.0)
 
 
 def placed(fixture: D, rng: np.random.Generator, yaw_deg: float = 180.0) -> D:
@@ -146,12 +146,12 @@ def int_option(ctx: ExperimentContext, key: str, default: int) -> int:
 
 
 #: Help text of the ``--set noise=`` option shared by the device experiments.
-NOISE_HELP = "vision pose error in mm (and degrees), 1 σ; default 0.2"
+NOISE_HELP = "vision pose error in mm (and degrees), 1 σ; default 1"
 
 
 def noise_option(ctx: ExperimentContext) -> VisionNoise:
     """The ``--set noise=MM`` vision error: MM mm along x, y and z and MM degrees of yaw (1 σ)."""
-    raw = ctx.option("noise", "0.2")
+    raw = ctx.option("noise", "1")
     try:
         mm = float(raw)
     except ValueError:

@@ -100,7 +100,7 @@ PROFILES: dict[str, dict[str, Any]] = {
     },
 }
 #: The profile a scene gets when its ``sensors:`` section names none.
-DEFAULT_PROFILE: ProfileName = "ideal"
+DEFAULT_PROFILE: ProfileName = "franka"
 
 
 class SensorConfig(Config):
