@@ -13,7 +13,9 @@ without the PM QoS CPU latency request (``FrankaConfig.cpu_latency_us = None``).
 ``FrankaRobot`` code and the real libfranka model, but without waiting for the network and
 without sending: the time of the same work with warm caches. The difference to the live figure
 is what the millisecond of waiting costs on this machine (the simulator works on the other core
-meanwhile). Needs the ``franka`` extra.
+meanwhile). ``replay_numpy_map`` replays them once more with the state mapping as it was before
+its kernel (``tests/state_oracles.py``, ``NumpyFrankaMap``), so ``replay`` against it is the
+kernel's before/after in one run. Needs the ``franka`` extra.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import test_franka_e2e as e2e
+from state_oracles import NumpyFrankaMap
 from tactile_skills import loop
 from tactile_skills.control.impedance import CartesianImpedance
 from tactile_skills.robot.franka import FrankaRobot, TickTiming
@@ -88,10 +91,20 @@ def main(pin: bool, cpu_latency: bool) -> dict[str, object]:
             robot._control = Replay(recorded.states)
             run_moves(robot)
             replay = robot.tick_timing(since=live.ticks)
+            # the same replay with the mapping before its kernel (its own state object)
+            new_map, new_state = robot._map, robot.state
+            old_map = NumpyFrankaMap()
+            old_map._t_origin = new_map.t_origin
+            robot._map, robot.state = old_map, old_map.state  # type: ignore[assignment]
+            robot._control = Replay(recorded.states)
+            since = robot.ticks
+            run_moves(robot)
+            replay_numpy = robot.tick_timing(since=since)
+            robot._map, robot.state = new_map, new_state
             robot._control = control
             out: dict[str, object] = {"pinned": pin, "cpu_latency_held": robot.cpu_latency_held,
                                       "completed": completed, "ticks": live.ticks, "live": figures(live),
-                                      "replay": figures(replay),
+                                      "replay": figures(replay), "replay_numpy_map": figures(replay_numpy),
                                       "min_control_command_success_rate": robot.min_success_rate}
     return out
 

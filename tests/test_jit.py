@@ -85,3 +85,21 @@ def test_the_user_cache_directory_is_the_fallback(read_only_module: Path, tmp_pa
     assert run_kernel(read_only_module, env)["hits"] == 0
     assert any((user_cache / "numba").rglob("*.nbi"))
     assert run_kernel(read_only_module, env)["hits"] == 1
+
+
+IMPORT_SCRIPT = '''
+import json, sys
+import tactile_skills.bench, tactile_skills.cli, tactile_skills.motion.teaching
+import tactile_skills.motion.cartesian_dmp, tactile_skills.robot.franka, tactile_skills.sim.mujoco_robot
+before = "numba" in sys.modules
+from tactile_skills.motion.cartesian_dmp import CartesianDMP
+CartesianDMP([[0.0] * 6] * 3, 1.0, [0.0] * 3, [0.1] * 3)
+print(json.dumps({"before": before, "after": "numba" in sys.modules}))
+'''
+
+
+def test_importing_the_backends_and_motion_modules_does_not_load_numba() -> None:
+    """The state-mapping and motion kernels load with the first object that uses them, not on import."""
+    out = subprocess.run([sys.executable, "-c", IMPORT_SCRIPT], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.splitlines()[-1]) == {"before": False, "after": True}

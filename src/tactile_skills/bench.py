@@ -16,11 +16,19 @@ resting on the box with 10 N):
 * ``textbook_us`` — a peer measured in the same run: the textbook numpy operational-space
   impedance law (:class:`TextbookImpedance`, the way mjctrl-style demos write it), reading the
   same MuJoCo Panda itself, median and p99;
+* ``franka_map_us`` — :meth:`~tactile_skills.robot.franka.FrankaStateMap.fill`, the Franka
+  backend's per-tick state mapping, on a synthetic libfranka state and model whose attributes
+  and model calls return stored Python lists (pylibfranka builds them anew each tick, so this
+  is our part of the mapping alone; ``benchmarks/franka_tick.py`` measures the whole tick
+  against franky-sim);
+* the motion primitives' steps and their peer libraries (:mod:`tactile_skills.motion.bench`);
 * ``ratios`` — the figures the targets are written in, from this run only: each tick against
-  the textbook law and against ``mj_step``, and the safety layer's median (µs);
+  the textbook law and against ``mj_step``, ``read()`` against ``mj_step`` and as a share of the
+  tick, the safety layer's median (µs), and the motion steps against their peers (``None``
+  where a peer is not installed);
 * ``compile_s`` — the one-time cost of the compiled kernels (:mod:`tactile_skills.jit`) in a
   fresh process: ``import_numba``, ``cold`` (an empty cache: compiling) and ``cached`` (the same
-  cache again: loading), in seconds.
+  cache again: loading), in seconds, and ``cold_by_module``: the cold compile per kernel module.
 
 Controllers and extra micro-benchmarks register themselves in :data:`TICK_CASES` and
 :data:`EXTRA_BENCHES` so later modules add keys without editing this file's logic.
@@ -35,6 +43,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import types
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -220,20 +229,30 @@ t0 = time.perf_counter()
 import numba  # noqa: F401
 t1 = time.perf_counter()
 from tactile_skills.bench import build_kernels
+from tactile_skills.jit import COMPILE_SECONDS
 t2 = time.perf_counter()
 build_kernels()
-print(json.dumps([t1 - t0, time.perf_counter() - t2]))
+print(json.dumps([t1 - t0, time.perf_counter() - t2, COMPILE_SECONDS]))
 """
 
 
 def build_kernels() -> None:
-    """Construct one of each controller and the safety layer, which compiles (or loads) every kernel."""
+    """Compile (or load) every kernel: one of each controller, the safety layer, both backends'
+    state mappings and the motion primitives' steps."""
+    from tactile_skills.motion import kernels as motion_kernels
+    from tactile_skills.robot import state_kernels
+
     for case in TICK_CASES.values():
         case.make()
     SafetyLayer()
+    state_kernels.mujoco_read_kernel()
+    state_kernels.franka_fill_kernel()
+    for build in (motion_kernels.afo_kernel, motion_kernels.periodic_dmp_kernels, motion_kernels.rls_kernel,
+                  motion_kernels.periodic_learning_kernel, motion_kernels.cartesian_dmp_kernel):
+        build()
 
 
-def bench_compile() -> dict[str, float]:
+def bench_compile() -> dict[str, Any]:
     """One-time kernel cost in fresh processes: numba's import, then building every kernel with an
     empty cache (``cold``: compiling) and again with that cache (``cached``: loading)."""
     with tempfile.TemporaryDirectory() as cache:
@@ -241,16 +260,70 @@ def bench_compile() -> dict[str, float]:
         runs = [json.loads(subprocess.run([sys.executable, "-c", _COMPILE_SCRIPT], env=env, check=True,
                                           capture_output=True, text=True).stdout.splitlines()[-1])
                 for _ in range(2)]
-    return {"import_numba": round(runs[0][0], 3), "cold": round(runs[0][1], 3), "cached": round(runs[1][1], 3)}
+    by_module: dict[str, float] = {}
+    for name, seconds in runs[0][2].items():
+        module = name.split(".<locals>")[0].rsplit(".", 1)[0]
+        by_module[module] = round(by_module.get(module, 0.0) + seconds, 3)
+    return {"import_numba": round(runs[0][0], 3), "cold": round(runs[0][1], 3), "cached": round(runs[1][1], 3),
+            "cold_by_module": by_module}
 
 
-def _ratios(out: dict[str, Any]) -> dict[str, float]:
+def _synthetic_franka() -> tuple[Any, Any]:
+    """A libfranka-like state and model of a Panda pose: lists, column-major matrices."""
+    rng = np.random.default_rng(0)
+    n = N_JOINTS
+    T = np.eye(4)
+    mujoco.mju_quat2Mat(T[:3, :3].reshape(-1), np.array([0.0, 1.0, 0.0, 0.0]))
+    T[:3, 3] = [0.45, 0.0, 0.3]
+    A = rng.normal(scale=0.4, size=(n, n))
+    J, M, C = rng.normal(scale=0.5, size=(6, n)), A @ A.T + 0.1 * np.eye(n), rng.normal(size=n)
+    flat = {"J": J.flatten(order="F").tolist(), "M": M.flatten(order="F").tolist(), "C": C.tolist()}
+    state = types.SimpleNamespace(
+        q=rng.uniform(-1.0, 1.0, n).tolist(), dq=rng.normal(scale=0.1, size=n).tolist(),
+        tau_ext_hat_filtered=rng.normal(size=n).tolist(), O_F_ext_hat_K=rng.normal(size=6).tolist(),
+        K_F_ext_hat_K=rng.normal(size=6).tolist(), O_T_EE=T.flatten(order="F").tolist(),
+        time=types.SimpleNamespace(to_sec=lambda: 1.0))
+    model = types.SimpleNamespace(zero_jacobian=lambda s: flat["J"], mass=lambda s: flat["M"],
+                                  coriolis=lambda s: flat["C"])
+    return state, model
+
+
+def bench_franka_map(n: int) -> dict[str, float]:
+    """:meth:`FrankaStateMap.fill` per tick on :func:`_synthetic_franka` (no libfranka needed)."""
+    from tactile_skills.robot.franka import FrankaStateMap
+
+    mapping = FrankaStateMap()
+    state, model = _synthetic_franka()
+    samples = np.empty(n, dtype=np.int64)
+    clock = time.perf_counter_ns
+    for i in range(n):
+        t0 = clock()
+        mapping.fill(state, model)
+        samples[i] = clock() - t0
+    return _stats(samples)
+
+
+def _ratio(a: dict[str, float] | None, b: dict[str, float] | None) -> float | None:
+    """``a / b`` of two medians, or ``None`` when one is missing."""
+    return None if a is None or b is None else round(a["median"] / b["median"], 3)
+
+
+def _ratios(out: dict[str, Any]) -> dict[str, float | None]:
     """The target ratios of this run (medians)."""
     tick = {name: stats["median"] for name, stats in out["tick_us"].items()}
-    ratios = {f"{name}_tick/mj_step": round(t / out["mj_step_us"], 3) for name, t in tick.items()}
+    ratios: dict[str, float | None] = {f"{name}_tick/mj_step": round(t / out["mj_step_us"], 3)
+                                       for name, t in tick.items()}
     ratios["impedance_tick/textbook"] = round(tick["impedance"] / out["textbook_us"]["median"], 3)
+    ratios["impedance_read/mj_step"] = round(out["read_us"]["impedance"]["median"] / out["mj_step_us"], 3)
     ratios["impedance_read/tick"] = round(out["read_us"]["impedance"]["median"] / tick["impedance"], 3)
     ratios["safety_median_us"] = out["safety_us"]["impedance"]["median"]
+    peers = out.get("motion_peers", {})
+    if "periodic_learning_step_us" in out:
+        ratios["periodic_learning_step/pydmps_rhythmic_step"] = _ratio(out["periodic_learning_step_us"],
+                                                                       peers.get("pydmps_rhythmic_step_us"))
+    if "cartesian_dmp_step_us" in out:
+        ratios["cartesian_dmp_step/movement_primitives_step"] = _ratio(
+            out["cartesian_dmp_step_us"], peers.get("movement_primitives_cartesian_step_us"))
     return ratios
 
 
@@ -314,6 +387,8 @@ def run_bench(n: int = 10000, progress: Callable[[str], None] | None = None) -> 
         out["read_us"][name] = ticks["read"]
         say(f"realtime factor: {name}")
         out["realtime_factor"][name] = bench_realtime(case, 3.0)
+    say("franka state mapping")
+    out["franka_map_us"] = bench_franka_map(n)
     for name, fn in EXTRA_BENCHES.items():
         say(name)
         out.update(fn(n))

@@ -139,9 +139,21 @@ def bench(
         return
     table = Table("measure", "value")
     table.add_row("mj_step (µs, median)", f"{result['mj_step_us']}")
+    table.add_row("textbook numpy law (µs, median / p99)",
+                  f"{result['textbook_us']['median']} / {result['textbook_us']['p99']}")
     for name, stats in result["tick_us"].items():
         table.add_row(f"tick {name} (µs, median / p99)", f"{stats['median']} / {stats['p99']}")
+        read = result["read_us"][name]
+        table.add_row("  of which read() (µs, median / p99)", f"{read['median']} / {read['p99']}")
         table.add_row(f"real-time factor {name}", f"{result['realtime_factor'][name]}")
+    for key, label in (("franka_map_us", "Franka state mapping"), ("periodic_learning_step_us",
+                       "periodic DMP + AFO + RLS step"), ("cartesian_dmp_step_us", "Cartesian DMP step")):
+        if key in result:
+            table.add_row(f"{label} (µs, median / p99)", f"{result[key]['median']} / {result[key]['p99']}")
+    for name, value in result["ratios"].items():
+        table.add_row(f"ratio {name}", "—" if value is None else f"{value}")
+    compile_s = result["compile_s"]
+    table.add_row("kernels: compile / load from cache (s)", f"{compile_s['cold']} / {compile_s['cached']}")
     Console().print(table)
 
 

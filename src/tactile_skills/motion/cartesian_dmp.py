@@ -32,19 +32,12 @@ from __future__ import annotations
 
 from typing import Any
 
-import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tactile_skills.geometry.rotations import (
-    IDENTITY_QUAT,
-    FloatArray,
-    as_quat,
-    rotation_error,
-    rotation_error_into,
-)
+from tactile_skills.geometry.rotations import IDENTITY_QUAT, FloatArray, as_quat, rotation_error
 from tactile_skills.motion.discrete_dmp import ALPHA_Z, PhasePrimitive, TransformationSystem
-from tactile_skills.motion.forcing import require_array, require_positive, require_times
+from tactile_skills.motion.forcing import PackedViews, deepcopy_rebound, require_array, require_positive, require_times
 
 #: samples per τ of the rollout that :meth:`CartesianDMP.reversed` refits
 REVERSE_SAMPLES = 1000
@@ -58,8 +51,9 @@ def continuous_quats(q: ArrayLike) -> FloatArray:
     return np.concatenate((q[:1], q[1:] * sign[:, None]))
 
 
-class CartesianDMP(PhasePrimitive):
-    """The Cartesian DMP of the module docstring.
+class CartesianDMP(PackedViews, PhasePrimitive):
+    """The Cartesian DMP of the module docstring; one step is one compiled kernel
+    (:func:`tactile_skills.motion.kernels.cartesian_dmp_step`).
 
     Args:
         weights: ``w`` ``(N, 6)``.
@@ -70,7 +64,22 @@ class CartesianDMP(PhasePrimitive):
 
     Attributes:
         p, q, v, omega: the state after the last step (reused buffers).
+        The arrays (and the transformation system's ``z``, velocity, acceleration, ``ψ``, centres
+        and widths) are views of one packed buffer
+        (:data:`~tactile_skills.motion.kernels.CARTESIAN_LAYOUT`): change them in place.
     """
+
+    p: FloatArray
+    q: FloatArray
+    goal_p: FloatArray
+    goal_q: FloatArray
+    start_p: FloatArray
+    start_q: FloatArray
+    v: FloatArray
+    omega: FloatArray
+    centers: FloatArray
+    widths: FloatArray
+    _VIEWS = frozenset({"p", "q", "goal_p", "goal_q", "start_p", "start_q", "v", "omega", "centers", "widths"})
 
     def __init__(
         self,
@@ -84,25 +93,36 @@ class CartesianDMP(PhasePrimitive):
         beta_z: float | None = None,
         alpha_x: float | None = None,
     ) -> None:
+        from tactile_skills.motion.kernels import cartesian_dmp_kernel, cartesian_offsets
+
         w = require_array("weights", weights, (None, 6))
         self.system = TransformationSystem(w.shape[0], 6, alpha_z, beta_z, alpha_x)
         self.system.forcing.weights = w
         self.tau = require_positive("tau", tau)
-        self.start_p = require_array("start_p", start_p, (3,)).copy()
-        self.goal_p = require_array("goal_p", goal_p, (3,)).copy()
-        self.start_q = as_quat(require_array("start_q", start_q, (4,)))
-        self.goal_q = as_quat(require_array("goal_q", goal_q, (4,)))
-        self.p = self.start_p.copy()
-        self.q = self.start_q.copy()
-        self.v = self.system.velocity[:3]
-        self.omega = self.system.velocity[3:]
-        self._error = np.zeros(6)
-        self._error_p = self._error[:3]
-        self._error_o = self._error[3:]
-        self._tmp = np.zeros(3)
-        self._scratch = np.zeros(8)
-        self._dq = np.zeros(4)
+        self._slices = cartesian_offsets(w.shape[0])
+        self._buf = np.zeros(self._slices["end"].stop)
+        centers, widths = self.system.centers, self.system.widths
+        self._bind()
+        self.centers[:] = centers
+        self.widths[:] = widths
+        self.start_p[:] = require_array("start_p", start_p, (3,))
+        self.goal_p[:] = require_array("goal_p", goal_p, (3,))
+        self.start_q[:] = as_quat(require_array("start_q", start_q, (4,)))
+        self.goal_q[:] = as_quat(require_array("goal_q", goal_q, (4,)))
+        self._step = cartesian_dmp_kernel()
         self.reset()
+
+    def _bind(self) -> None:
+        b, o, sys = self._buf, self._slices, self.system
+        self._set_views(p=b[o["p"]], q=b[o["q"]], goal_p=b[o["goal_p"]], goal_q=b[o["goal_q"]],
+                        start_p=b[o["start_p"]], start_q=b[o["start_q"]], centers=b[o["centers"]],
+                        widths=b[o["widths"]], v=b[o["velocity"]][:3], omega=b[o["velocity"]][3:])
+        # The transformation system keeps its state in this buffer too: it updates it in place.
+        sys.z, sys.velocity, sys.acceleration = b[o["z"]], b[o["velocity"]], b[o["acceleration"]]
+        sys.psi, sys.centers, sys.widths = b[o["psi"]], self.centers, self.widths
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> CartesianDMP:
+        return deepcopy_rebound(self, memo)
 
     @classmethod
     def fit(cls, t: np.ndarray, p: np.ndarray, q: np.ndarray, n_basis: int = 30) -> CartesianDMP:
@@ -129,16 +149,9 @@ class CartesianDMP(PhasePrimitive):
 
     def step(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Advance by ``dt`` (s): ``p (3,)``, ``q (4,)``, ``v (3,)``, ``omega (3,)`` (buffers)."""
-        np.subtract(self.goal_p, self.p, out=self._error_p)
-        rotation_error_into(self._error_o, self.goal_q, self.q, self._scratch)
-        self.system.advance(self._error, dt)
-        np.multiply(self.v, dt, out=self._tmp)
-        self.p += self._tmp
-        dq = self._dq
-        dq[:] = IDENTITY_QUAT
-        mujoco.mju_quatIntegrate(dq, self.omega, dt)
-        mujoco.mju_mulQuat(self.q, dq, self.q)
-        mujoco.mju_normalize4(self.q)
+        sys = self.system
+        sys.x = self._step(self._buf, sys.forcing._w, sys.x, sys.tau, sys.alpha_z, sys.beta_z, sys.alpha_x, dt)
+        sys.t += dt
         return self.p, self.q, self.v, self.omega
 
     def rollout(self, dt: float, tau: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -30,7 +30,9 @@ the seed's parameters well conditioned.
 
 from __future__ import annotations
 
+import copy
 import math
+from typing import Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -40,6 +42,49 @@ from tactile_skills.geometry.rotations import FloatArray
 
 #: ridge of the batch fit, relative to the mean squared feature
 RIDGE = 1e-10
+
+
+class PackedViews:
+    """Mixin of a primitive whose public arrays are views of its packed arrays (the kernels' buffers).
+
+    Assigning to one of the names in ``_VIEWS`` copies into the view, as for the fields of a
+    :class:`~tactile_skills.packed.PackedRecord`, so the view never goes stale; reading is a plain
+    attribute lookup. :meth:`_set_views` (re)binds the views themselves.
+    """
+
+    _VIEWS: ClassVar[frozenset[str]] = frozenset()
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in self._VIEWS and name in self.__dict__:
+            self.__dict__[name][...] = value
+        else:
+            object.__setattr__(self, name, value)
+
+    def _set_views(self, **views: FloatArray) -> None:
+        self.__dict__.update(views)
+
+
+class Rebindable(Protocol):
+    def _bind(self) -> None: ...
+
+
+R = TypeVar("R", bound=Rebindable)
+
+
+def deepcopy_rebound(obj: R, memo: dict[int, Any]) -> R:
+    """``copy.deepcopy`` of an object whose public arrays are views of its packed arrays.
+
+    A plain deep copy would copy each view on its own, cutting it off from the packed array the
+    kernel writes; this copies the instance dict (compiled kernels and other callables are
+    shared, not copied), then lets ``obj._bind()`` make the copy's views again.
+    """
+    cls = type(obj)
+    new = cls.__new__(cls)
+    memo[id(obj)] = new
+    for key, value in obj.__dict__.items():
+        new.__dict__[key] = value if callable(value) else copy.deepcopy(value, memo)
+    new._bind()
+    return new
 
 
 def require_count(name: str, value: int) -> int:

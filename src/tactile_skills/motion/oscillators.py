@@ -26,15 +26,17 @@ locks at ``φ = ω / (1 − ρ_imp)`` for an input of frequency ``ω``.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from tactile_skills.geometry.rotations import FloatArray
-from tactile_skills.motion.forcing import require_count, require_positive
+from tactile_skills.motion.forcing import PackedViews, deepcopy_rebound, require_count, require_positive
 
 
-class AdaptiveFrequencyOscillators:
-    """The oscillators of the module docstring.
+class AdaptiveFrequencyOscillators(PackedViews):
+    """The oscillators of the module docstring; one tick is one compiled kernel
+    (:func:`tactile_skills.motion.kernels.afo_update`).
 
     Args:
         n_dims: number of task coordinates ``m`` (≥ 1).
@@ -46,8 +48,18 @@ class AdaptiveFrequencyOscillators:
 
     Attributes:
         theta, phi: ``θ``, ``φ`` ``(m,)``; alpha, beta: views ``(m, M + 1)`` of the amplitudes;
-        x_hat: prediction ``x̂`` ``(m,)`` of the last update.
+        x_hat: prediction ``x̂`` ``(m,)`` of the last update; error: ``e = x − x̂`` ``(m,)``.
+        All are views of two packed arrays (rows ``[θ; φ; x̂; e]`` ``(4, m)`` and ``[α | β]``
+        ``(m, 2(M + 1))``): change them in place.
     """
+
+    theta: FloatArray
+    phi: FloatArray
+    x_hat: FloatArray
+    error: FloatArray
+    alpha: FloatArray
+    beta: FloatArray
+    _VIEWS = frozenset({"theta", "phi", "x_hat", "error", "alpha", "beta"})
 
     def __init__(
         self,
@@ -58,29 +70,28 @@ class AdaptiveFrequencyOscillators:
         a: float = 50.0,
         theta0: float = 2.0 * math.pi,
     ) -> None:
+        from tactile_skills.motion.kernels import afo_kernel
+
         self.n_dims = require_count("n_dims", n_dims)
         self.n_fourier = require_count("n_fourier", n_fourier)
         self.mu = require_positive("mu", mu)
         self.a = require_positive("a", a)
-        self.theta = np.full(self.n_dims, float(theta0))
-        self.phi = np.full(self.n_dims, require_positive("Omega0", Omega0))
         k = self.n_fourier + 1
-        # [cos(cθ) | sin(cθ)] as sin(cθ + offset); amplitudes [α | β] side by side
-        self._harmonics = np.tile(np.arange(k, dtype=float), 2)
-        self._offsets = np.concatenate((np.full(k, 0.5 * math.pi), np.zeros(k)))
+        self._rows = np.zeros((4, self.n_dims))
         self._coeffs = np.zeros((self.n_dims, 2 * k))
-        self.alpha = self._coeffs[:, :k]
-        self.beta = self._coeffs[:, k:]
-        self._trig = np.zeros((self.n_dims, 2 * k))
-        self._sin_theta = self._trig[:, k + 1]
-        self._prod = np.zeros((self.n_dims, 2 * k))
-        self._ones = np.ones(2 * k)
-        self.x_hat = np.zeros(self.n_dims)
-        self.error = np.zeros(self.n_dims)
-        self._theta_col = self.theta[:, None]
-        self._error_col = self.error[:, None]
-        self._coupling = np.zeros(self.n_dims)
-        self._tmp = np.zeros(self.n_dims)
+        self._bind()
+        self.theta[:] = float(theta0)
+        self.phi[:] = require_positive("Omega0", Omega0)
+        self._update = afo_kernel()
+
+    def _bind(self) -> None:
+        k = self.n_fourier + 1
+        theta, phi, x_hat, error = self._rows
+        self._set_views(theta=theta, phi=phi, x_hat=x_hat, error=error, alpha=self._coeffs[:, :k],
+                        beta=self._coeffs[:, k:])
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> AdaptiveFrequencyOscillators:
+        return deepcopy_rebound(self, memo)
 
     @property
     def frequency(self) -> float:
@@ -88,29 +99,16 @@ class AdaptiveFrequencyOscillators:
         return min(self.phi.tolist())
 
     def predict_into(self, out: FloatArray) -> FloatArray:
-        """``x̂`` (27) at the current phases into ``out`` ``(m,)``; refreshes the harmonics."""
-        trig = self._trig
-        np.multiply(self._theta_col, self._harmonics, out=trig)
-        trig += self._offsets
-        np.sin(trig, out=trig)
-        np.multiply(self._coeffs, trig, out=self._prod)
-        return np.dot(self._prod, self._ones, out=out)
+        """``x̂`` (27) at the current phases into ``out`` ``(m,)``."""
+        k = self.n_fourier + 1
+        c = np.arange(k) * self.theta[:, None]
+        np.sum(self.alpha * np.cos(c) + self.beta * np.sin(c), axis=1, out=out)
+        return out
 
     def update(self, x: FloatArray, rho_imp: float, dt: float) -> float:
         """One Euler step of (24)–(28) for the measured ``x`` ``(m,)``; returns ``Ω``.
 
         ``rho_imp`` is the stiffness shaping of seed A.1 eq. (20), in [0, 1]; ``dt`` in s.
+        ``x`` must be a float64 array ``(m,)`` (any stride).
         """
-        gate = 1.0 - rho_imp
-        e = self.error
-        np.subtract(x, self.predict_into(self.x_hat), out=e)
-        np.multiply(e, self._sin_theta, out=self._coupling)
-        self._coupling *= gate * self.a * dt
-        np.multiply(self.phi, gate * dt, out=self._tmp)
-        self.theta += self._tmp
-        self.theta -= self._coupling
-        self.phi -= self._coupling
-        np.multiply(self._trig, self._error_col, out=self._prod)
-        self._prod *= gate * self.mu * dt
-        self._coeffs += self._prod
-        return self.frequency
+        return self._update(self._rows, self._coeffs, x, rho_imp, dt, self.mu, self.a)

@@ -23,34 +23,41 @@ Batch learning (:meth:`PeriodicDMP.fit`) inverts (30)–(31) on a demonstration 
 sampled over whole periods, ``γ_d = ẍ/Ω² − α_z (β_z (x_g − x) − ẋ/Ω)`` at ``s = Ω t``, and
 solves the least-squares problem of
 :class:`~tactile_skills.motion.forcing.ForcingTerm`. Online learning is
-:class:`~tactile_skills.motion.rls.RecursiveLeastSquares` on :attr:`PeriodicDMP.weights`.
+:class:`~tactile_skills.motion.rls.RecursiveLeastSquares` on :attr:`PeriodicDMP.weights`;
+:class:`PeriodicLearningStep` runs the oscillators, one DMP step and the RLS update of a tick as
+one compiled kernel (:mod:`tactile_skills.motion.kernels`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from tactile_skills.errors import ConfigError
 from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.motion.forcing import (
     ForcingTerm,
+    PackedViews,
+    deepcopy_rebound,
     forcing_target,
-    forcing_target_into,
     periodic_centers,
     require_array,
     require_positive,
     require_times,
-    transformation_rate_into,
     von_mises_basis,
 )
+from tactile_skills.motion.oscillators import AdaptiveFrequencyOscillators
+from tactile_skills.motion.rls import RecursiveLeastSquares
 
 TWO_PI = 2.0 * math.pi
 
 
-class PeriodicDMP:
-    """The periodic DMP of the module docstring for ``n_dims`` dimensions.
+class PeriodicDMP(PackedViews):
+    """The periodic DMP of the module docstring for ``n_dims`` dimensions; one step is one
+    compiled kernel (:func:`tactile_skills.motion.kernels.periodic_dmp_step`).
 
     Args:
         n_dims: number of dimensions ``m`` (≥ 1).
@@ -63,7 +70,19 @@ class PeriodicDMP:
         s: phase (rad); x, dx, ddx: ``x_d, ẋ_d, ẍ_d`` of the last step, reused buffers.
         psi: activations ``ψ_i(s)`` ``(N,)`` at the phase the last step started from — the
             regressors the RLS update pairs with the sample measured at that step.
+        The arrays are views of packed arrays (rows ``[x_g; x_0; z; x_d; ẋ_d; ẍ_d]`` ``(6, m)``,
+        ``[ψ; c]`` ``(2, N)``, and ``[s, α_z, β_z, h]``): change them in place.
     """
+
+    goal: FloatArray
+    start: FloatArray
+    z: FloatArray
+    x: FloatArray
+    dx: FloatArray
+    ddx: FloatArray
+    psi: FloatArray
+    centers: FloatArray
+    _VIEWS = frozenset({"goal", "start", "z", "x", "dx", "ddx", "psi", "centers"})
 
     def __init__(
         self,
@@ -73,26 +92,48 @@ class PeriodicDMP:
         beta_z: float = 5.0,
         h: float = 2.5,
     ) -> None:
+        from tactile_skills.motion.kernels import periodic_dmp_kernels
+
         self.forcing = ForcingTerm(n_basis, n_dims)
         self.n_dims = self.forcing.n_dims
         self.n_basis = self.forcing.n_basis
-        self.alpha_z = require_positive("alpha_z", alpha_z)
-        self.beta_z = require_positive("beta_z", beta_z)
-        self.h = require_positive("h", h)
-        self.centers = periodic_centers(self.n_basis)
-        self.goal = np.zeros(self.n_dims)
-        self.start = np.zeros(self.n_dims)
-        self.s = 0.0
-        self.z = np.zeros(self.n_dims)
-        self.x = np.zeros(self.n_dims)
-        self.dx = np.zeros(self.n_dims)
-        self.ddx = np.zeros(self.n_dims)
-        self.psi = np.zeros(self.n_basis)
+        self._par = np.array([0.0, require_positive("alpha_z", alpha_z), require_positive("beta_z", beta_z),
+                              require_positive("h", h)])
+        self._rows = np.zeros((6, self.n_dims))
+        self._basis = np.zeros((2, self.n_basis))
         self._gamma = np.zeros(self.n_dims)
-        self._error = np.zeros(self.n_dims)
-        self._target_error = np.zeros(self.n_dims)
-        self._tmp = np.zeros(self.n_dims)
+        self._bind()
+        self.centers[:] = periodic_centers(self.n_basis)
+        self._step, self._target = periodic_dmp_kernels()
         self.reset()
+
+    def _bind(self) -> None:
+        goal, start, z, x, dx, ddx = self._rows
+        self._set_views(goal=goal, start=start, z=z, x=x, dx=dx, ddx=ddx, psi=self._basis[0], centers=self._basis[1])
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> PeriodicDMP:
+        return deepcopy_rebound(self, memo)
+
+    @property
+    def s(self) -> float:
+        """Phase ``s`` (rad), in [0, 2π)."""
+        return float(self._par[0])
+
+    @s.setter
+    def s(self, value: float) -> None:
+        self._par[0] = value
+
+    @property
+    def alpha_z(self) -> float:
+        return float(self._par[1])
+
+    @property
+    def beta_z(self) -> float:
+        return float(self._par[2])
+
+    @property
+    def h(self) -> float:
+        return float(self._par[3])
 
     @property
     def weights(self) -> FloatArray:
@@ -149,23 +190,13 @@ class PeriodicDMP:
     def forcing_target_into(
         self, out: FloatArray, x: FloatArray, dx: FloatArray, ddx: FloatArray, Omega: float
     ) -> FloatArray:
-        """``γ_d = ẍ/Ω² − α_z (β_z (x_g − x) − ẋ/Ω)`` of one sample into ``out`` ``(m,)``."""
-        np.subtract(self.goal, x, out=self._target_error)
-        return forcing_target_into(out, self._target_error, dx, ddx, Omega, self.alpha_z, self.beta_z, self._tmp)
+        """``γ_d = ẍ/Ω² − α_z (β_z (x_g − x) − ẋ/Ω)`` of one sample into ``out`` ``(m,)`` (float64 arrays)."""
+        self._target(out, self.goal, x, dx, ddx, Omega, self._par[1], self._par[2])
+        return out
 
     def step(self, Omega: float, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Advance by ``dt`` (s) at frequency ``Omega`` (rad/s): ``(x_d, ẋ_d, ẍ_d)`` buffers."""
-        psi = von_mises_basis(self.s, self.centers, self.h, out=self.psi)
-        gamma = self.forcing.evaluate_into(psi, 1.0, self._gamma)
-        np.subtract(self.goal, self.x, out=self._error)
-        dz = transformation_rate_into(self.ddx, self._error, self.z, gamma, Omega, self.alpha_z, self.beta_z, self._tmp)
-        np.multiply(dz, dt, out=self._tmp)
-        self.z += self._tmp
-        dz *= Omega
-        np.multiply(self.z, Omega, out=self.dx)
-        np.multiply(self.dx, dt, out=self._tmp)
-        self.x += self._tmp
-        self.s = (self.s + Omega * dt) % TWO_PI
+        self._step(self._par, self._rows, self._basis, self.forcing._w, self._gamma, Omega, dt)
         return self.x, self.dx, self.ddx
 
     def rollout(self, Omega: float, dt: float, duration: float) -> tuple[FloatArray, FloatArray]:
@@ -178,3 +209,43 @@ class PeriodicDMP:
         for k in range(1, n + 1):
             xs[k] = self.step(Omega, dt)[0]
         return np.arange(n + 1, dtype=np.float64) * dt, xs
+
+
+class PeriodicLearningStep:
+    """One online-learning tick of the manipulation primitive P₂ (seed A.1 III-C) as one kernel
+    (:func:`tactile_skills.motion.kernels.periodic_learning_kernel`)::
+
+        Ω = AFO(x, ρ_imp, dt)                      eq. (24)–(28), Ω = min_i φ_i (rad/s)
+        (x_d, ẋ_d, ẍ_d) = DMP step at Ω            eq. (29)–(33)
+        γ_d = ẍ/Ω² − α_z (β_z (x_g − x) − ẋ/Ω)     the forcing target of the measured sample
+        RLS(ψ, γ_d, ρ_imp)                          eq. (34)–(37), ψ at the phase the step started from
+
+    the same as ``afo.update``, ``dmp.step``, ``dmp.forcing_target_into`` and ``rls.update`` in a
+    row, on the same objects (which stay usable on their own).
+
+    Args:
+        dmp, afo, rls: the three learners, for the same ``m``; ``rls`` must update ``dmp.weights``
+            in place (``RecursiveLeastSquares(dmp.weights)``).
+
+    Attributes:
+        gamma_d: the forcing target of the last sample ``(m,)``.
+    """
+
+    def __init__(self, dmp: PeriodicDMP, afo: AdaptiveFrequencyOscillators, rls: RecursiveLeastSquares) -> None:
+        from tactile_skills.motion.kernels import periodic_learning_kernel
+
+        if afo.n_dims != dmp.n_dims or not np.shares_memory(rls.weights, dmp.forcing._w) \
+                or rls.weights.shape != dmp.weights.shape:
+            raise ConfigError("the learning step needs an AFO of the DMP's dimensions and an RLS on dmp.weights")
+        self.dmp, self.afo, self.rls = dmp, afo, rls
+        self.gamma_d = np.zeros(dmp.n_dims)
+        self._afo_par = np.zeros(2)
+        self._learn = periodic_learning_kernel()
+
+    def __call__(self, x: FloatArray, dx: FloatArray, ddx: FloatArray, rho_imp: float, dt: float) -> float:
+        """Learn from the measured ``x, ẋ, ẍ`` ``(m,)`` (float64) gated by ``1 − ρ_imp``; advance the DMP
+        by ``dt`` (s). Returns ``Ω`` (rad/s); the DMP's ``x, dx, ddx`` hold ``x_d, ẋ_d, ẍ_d``."""
+        afo, dmp, rls, par = self.afo, self.dmp, self.rls, self._afo_par
+        par[0], par[1] = afo.mu, afo.a
+        return self._learn(afo._rows, afo._coeffs, par, dmp._par, dmp._rows, dmp._basis, dmp.forcing._w, dmp._gamma,
+                           rls.P, rls.weights, rls.forgetting, x, dx, ddx, self.gamma_d, rho_imp, dt)

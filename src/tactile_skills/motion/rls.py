@@ -55,7 +55,8 @@ def require_forgetting(value: float) -> float:
 
 
 class RecursiveLeastSquares:
-    """The update (34)–(37) of the module docstring, in place on a weight array.
+    """The update (34)–(37) of the module docstring, in place on a weight array; one update is one
+    compiled kernel (:func:`tactile_skills.motion.kernels.rls_update`).
 
     Args:
         weights: ``ω`` ``(N, m)``, updated in place — pass ``PeriodicDMP.weights``.
@@ -67,30 +68,21 @@ class RecursiveLeastSquares:
     """
 
     def __init__(self, weights: FloatArray, forgetting: float = 0.9995, p0: float = 1.0) -> None:
+        from tactile_skills.motion.kernels import rls_kernel
+
         if not isinstance(weights, np.ndarray) or weights.ndim != 2 or weights.dtype != np.float64:
             raise ConfigError("weights must be a float64 array of shape (N, m), updated in place")
         self.weights = weights
         self.forgetting = require_forgetting(forgetting)
         self.P = np.full(weights.shape, require_positive("p0", p0))
-        self._gain = np.zeros(weights.shape)
-        self._error = np.zeros(weights.shape)
+        self._update = rls_kernel()
 
     def update(self, psi: FloatArray, gamma_d: FloatArray, rho_imp: float) -> None:
-        """One update from activations ``psi`` ``(N,)`` and target ``gamma_d`` ``(m,)``.
+        """One update from activations ``psi`` ``(N,)`` and target ``gamma_d`` ``(m,)`` (float64).
 
         ``rho_imp`` in [0, 1] gates the weight change (36).
         """
-        psi_col = psi.reshape(-1, 1)
-        gain = self._gain
-        np.multiply(self.P, psi_col, out=gain)
-        gain += self.forgetting
-        self.P /= gain
-        np.multiply(self.P, psi_col, out=gain)
-        gain *= 1.0 - rho_imp
-        e = self._error
-        np.subtract(gamma_d, self.weights, out=e)
-        e *= gain
-        self.weights += e
+        self._update(self.P, self.weights, psi, gamma_d, rho_imp, self.forgetting)
 
 
 def batch_weights(psi: ArrayLike, gamma_d: ArrayLike, forgetting: float = 0.9995, p0: float = 1.0) -> FloatArray:

@@ -15,8 +15,10 @@ Frames and mapping (libfranka arrays are column-major):
   Jacobian and the estimated wrench all refer to one point. :attr:`FrankaConfig.tcp` sets the
   flange-to-TCP transform ``F_T_EE`` (sent as ``NE_T_EE = F_T_NE⁻¹ F_T_EE``); without it the
   end effector configured in Desk is the TCP.
-* ``Λ = (J M⁻¹ Jᵀ)⁻¹`` comes from :func:`~tactile_skills.robot.dynamics.task_space_inertia_into`
-  like the MuJoCo backend; Coriolis ``C(q, q̇) q̇`` from the libfranka model.
+* ``M⁻¹Jᵀ`` and ``Λ = (J M⁻¹ Jᵀ)⁻¹`` are Cholesky solves in the state-mapping kernel
+  (:func:`~tactile_skills.robot.state_kernels.franka_fill_kernel`, as the MuJoCo backend's), with
+  the pseudo-inverse fallback of :mod:`tactile_skills.robot.dynamics` at a singular pose;
+  Coriolis ``C(q, q̇) q̇`` from the libfranka model.
 
 Sign of the external torque and wrench. libfranka documents ``O_F_ext_hat_K`` and
 ``K_F_ext_hat_K`` with "forces applied by the robot to the environment are positive, while
@@ -64,9 +66,7 @@ from enum import StrEnum
 from types import ModuleType, TracebackType
 from typing import Any
 
-import mujoco
 import numpy as np
-import numpy.typing as npt
 from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, model_validator
 
 from tactile_skills.config import Config
@@ -76,7 +76,7 @@ from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.robot.cpu_latency import CpuLatencyRequest
 from tactile_skills.robot.dynamics import mass_inverse_jacobian_into, task_space_inertia_into
 from tactile_skills.robot.safety import SafetyLayer, SafetyLimits, StopReason, Workspace
-from tactile_skills.robot.state import N_JOINTS, RobotState
+from tactile_skills.robot.state import N_JOINTS, RobotState, model_term_offsets
 
 INSTALL_HINT = "pip install 'tactile-skills[franka]'"
 
@@ -94,32 +94,14 @@ _RATE_WINDOW = 100
 
 # libfranka's per-tick lists, packed as doubles: q, dq, tau_ext_hat_filtered (7 each) and the
 # two external wrenches (6 each) straight into RobotState's buffer; O_T_EE (16), the zero
-# Jacobian (42), the mass matrix (49) and Coriolis (7), all column-major, into a raw buffer.
+# Jacobian (42), the mass matrix (49) and Coriolis (7), all column-major, into a raw buffer that
+# the state-mapping kernel reads (robot/state_kernels.py, franka_fill_kernel).
 _JOINTS_PACK = struct.Struct(f"{3 * N_JOINTS}d")
 _JOINTS_OFFSET = 8 * RobotState.span("q", "dq", "tau_ext").start
 _WRENCH_PACK = struct.Struct("12d")
 _WRENCH_OFFSET = 8 * RobotState.span("wrench_ext_O", "wrench_ext_tcp").start
-#: Offsets of O_T_EE, the Jacobian, M and Coriolis in the raw buffer (libfranka's order).
-_RAW_T, _RAW_J, _RAW_M, _RAW_C, _RAW_END = np.cumsum([0, 16, 6 * N_JOINTS, N_JOINTS**2, N_JOINTS])
+_RAW_END = 16 + 6 * N_JOINTS + N_JOINTS**2 + N_JOINTS
 _MODEL_PACK = struct.Struct(f"{_RAW_END}d")
-
-
-def _col_major_order(rows: int, cols: int, start: int) -> npt.NDArray[np.intp]:
-    """Indices into a column-major ``rows × cols`` block at ``start`` that read it in C order."""
-    return start + np.arange(rows * cols).reshape(cols, rows).T.reshape(-1)
-
-
-#: raw → [R (9), J (42), M (49), coriolis (7)] in C order: R is O_T_EE's upper-left block.
-_MODEL_ORDER = np.concatenate([
-    _col_major_order(4, 4, _RAW_T).reshape(4, 4)[:3, :3].reshape(-1),
-    _col_major_order(6, N_JOINTS, _RAW_J),
-    _col_major_order(N_JOINTS, N_JOINTS, _RAW_M),
-    np.arange(_RAW_C, _RAW_END),
-])
-#: Offsets of R, J, M and coriolis in the permuted buffer behind the state's views.
-_DYN_R, _DYN_J, _DYN_M, _DYN_C = np.cumsum([0, 9, 6 * N_JOINTS, N_JOINTS**2])
-#: raw → p: O_T_EE's translation column.
-_POSITION_ORDER = _RAW_T + np.array([12, 13, 14])
 
 
 class CollisionThresholds(Config):
@@ -301,6 +283,58 @@ def col_major_into(out: FloatArray, flat: Any) -> FloatArray:
     return out
 
 
+class FrankaStateMap:
+    """libfranka's robot state and model terms → one :class:`RobotState`, refilled in place.
+
+    Per tick: three ``struct`` packs of libfranka's lists (``q``, ``q̇``, ``tau_ext_hat_filtered``,
+    the two external wrenches; ``O_T_EE``, zero Jacobian, mass matrix, Coriolis) straight into
+    float buffers, then one kernel (:func:`~tactile_skills.robot.state_kernels.franka_fill_kernel`:
+    the sign flip of the external torque and wrenches, column-major → C order into ``R``, ``p``,
+    ``J``, ``M``, ``coriolis``, and the quaternion, ``ẋ = J q̇``, ``M⁻¹Jᵀ`` and
+    ``Λ = (J M⁻¹ Jᵀ)⁻¹`` by Cholesky solves). Where ``M`` or ``J M⁻¹Jᵀ`` is not positive definite
+    the kernel says so and LAPACK with the pseudo-inverse fallback of
+    :mod:`tactile_skills.robot.dynamics` takes over. ``t`` counts from the first state (s).
+    """
+
+    def __init__(self) -> None:
+        from tactile_skills.robot.state_kernels import FRANKA_WORK_SIZE, franka_fill_kernel
+
+        self.state = st = RobotState()
+        self._raw = np.zeros(_RAW_END)
+        self._terms = np.zeros(model_term_offsets()["end"])
+        st.bind_model_terms(self._terms)
+        self._work = np.zeros(FRANKA_WORK_SIZE)
+        self._kernel = franka_fill_kernel()
+        self._A = np.zeros((6, 6))
+        self._state_bytes, self._raw_bytes = st.packed.data, self._raw.data
+        self.t_origin: float | None = None
+
+    def fill(self, s: Any, model: Any) -> RobotState:
+        """Map the libfranka state ``s`` with the libfranka ``model``; returns :attr:`state`."""
+        st = self.state
+        now = s.time.to_sec()
+        if self.t_origin is None:
+            self.t_origin = now
+        st.t = now - self.t_origin
+        buf = self._state_bytes
+        _JOINTS_PACK.pack_into(buf, _JOINTS_OFFSET, *s.q, *s.dq, *s.tau_ext_hat_filtered)
+        _WRENCH_PACK.pack_into(buf, _WRENCH_OFFSET, *s.O_F_ext_hat_K, *s.K_F_ext_hat_K)
+        _MODEL_PACK.pack_into(self._raw_bytes, 0, *s.O_T_EE, *model.zero_jacobian(s), *model.mass(s),
+                              *model.coriolis(s))
+        flags = self._kernel(st.packed, self._terms, self._raw, self._work)
+        if flags:
+            self._fallback(flags)
+        return st
+
+    def _fallback(self, flags: int) -> None:
+        from tactile_skills.robot.state_kernels import MASS_NOT_PD
+
+        st = self.state
+        if flags & MASS_NOT_PD:
+            st.M_inv_JT[:] = mass_inverse_jacobian_into(np.zeros((N_JOINTS, 6), order="F"), st.M, st.J)
+        task_space_inertia_into(st.Lambda, st.J, st.M_inv_JT, self._A)
+
+
 class FrankaRobot:
     """A Franka arm in 1 kHz torque control; see the module docstring.
 
@@ -319,7 +353,8 @@ class FrankaRobot:
         self.config = config
         self._pf = pf
         self._errors: tuple[type[BaseException], ...] = (RuntimeError, pf.FrankaException)
-        self.state = RobotState()
+        self._map = FrankaStateMap()
+        self.state = self._map.state
         self.safety = FrankaSafety(self, config.safety_limits())
         self.fault: StopReason | RobotFault | None = None
         self.fault_detail = ""
@@ -329,23 +364,12 @@ class FrankaRobot:
         #: 100-command window is full.
         self.success_rate = 0.0
         self.min_success_rate = 1.0
-        st = self.state
-        self._raw = np.zeros(_RAW_END)
-        dyn = self._dyn = np.zeros(len(_MODEL_ORDER))
-        st.R, st.J = dyn[_DYN_R:_DYN_J].reshape(3, 3), dyn[_DYN_J:_DYN_M].reshape(6, N_JOINTS)
-        st.M, st.coriolis = dyn[_DYN_M:_DYN_C].reshape(N_JOINTS, N_JOINTS), dyn[_DYN_C:]
-        self._R_flat = dyn[_DYN_R:_DYN_J]
-        st.M_inv_JT = np.zeros((N_JOINTS, 6), order="F")
-        self._A = np.zeros((6, 6))
-        self._wrenches = st.packed[RobotState.span("wrench_ext_O", "wrench_ext_tcp")]
-        self._state_bytes, self._raw_bytes = st.packed.data, self._raw.data
         self._zero = np.zeros(N_JOINTS)
         self._tick_ns = np.zeros(_TIMING_WINDOW, dtype=np.int64)
         self._ticks = 0
         self._tick_start = 0
         self._tick_cpu = np.zeros(_TIMING_WINDOW, dtype=np.int64)
         self._tick_cpu_start = 0
-        self._t_origin: float | None = None
         self._pending = False
         rt = pf.RealtimeConfig.kEnforce if config.realtime else pf.RealtimeConfig.kIgnore
         self._latency = None if config.cpu_latency_us is None else CpuLatencyRequest(config.cpu_latency_us)
@@ -403,26 +427,9 @@ class FrankaRobot:
         return self.state
 
     def _fill(self, s: Any) -> None:
-        """Map one libfranka state into :attr:`state`: three ``struct`` packs of the state's and
-        the model's lists straight into float buffers, one permutation (column-major → C order)
-        into the views ``R``, ``J``, ``M``, ``coriolis``, and the derived terms."""
-        st = self.state
-        now = s.time.to_sec()
-        if self._t_origin is None:
-            self._t_origin = now
-        st.t = now - self._t_origin
-        buf, m = self._state_bytes, self._model
-        _JOINTS_PACK.pack_into(buf, _JOINTS_OFFSET, *s.q, *s.dq, *s.tau_ext_hat_filtered)
-        _WRENCH_PACK.pack_into(buf, _WRENCH_OFFSET, *s.O_F_ext_hat_K, *s.K_F_ext_hat_K)
-        np.negative(st.tau_ext, out=st.tau_ext)
-        np.negative(self._wrenches, out=self._wrenches)
-        _MODEL_PACK.pack_into(self._raw_bytes, 0, *s.O_T_EE, *m.zero_jacobian(s), *m.mass(s), *m.coriolis(s))
-        self._raw.take(_MODEL_ORDER, out=self._dyn)
-        self._raw.take(_POSITION_ORDER, out=st.p)
-        mujoco.mju_mat2Quat(st.quat, self._R_flat)
-        np.dot(st.J, st.dq, out=st.twist)
-        mass_inverse_jacobian_into(st.M_inv_JT, st.M, st.J)
-        task_space_inertia_into(st.Lambda, st.J, st.M_inv_JT, self._A)
+        """Map one libfranka state into :attr:`state` (:meth:`FrankaStateMap.fill`) and track the
+        command success rate."""
+        self._map.fill(s, self._model)
         self.success_rate = s.control_command_success_rate
         if self._ticks >= _RATE_WINDOW:
             self.min_success_rate = min(self.min_success_rate, self.success_rate)

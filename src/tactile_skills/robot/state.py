@@ -30,12 +30,35 @@ JOINT_UPPER: FloatArray = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7
 #: Franka joint velocity limits (rad/s).
 JOINT_VELOCITY_LIMITS: FloatArray = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
 
+#: The model terms of a :class:`RobotState` a backend keeps in one buffer of its own, in this order
+#: (name, shape): what its state-mapping kernel (:mod:`tactile_skills.robot.state_kernels`) fills.
+MODEL_TERMS: tuple[tuple[str, tuple[int, ...]], ...] = (
+    ("R", (3, 3)),
+    ("J", (6, N_JOINTS)),
+    ("M", (N_JOINTS, N_JOINTS)),
+    ("M_inv_JT", (N_JOINTS, 6)),
+    ("Lambda", (6, 6)),
+    ("coriolis", (N_JOINTS,)),
+)
+
+
+def model_term_offsets() -> dict[str, int]:
+    """Start of each :data:`MODEL_TERMS` entry in the buffer (C order within a term); ``"end"`` its size."""
+    offsets, start = {}, 0
+    for name, shape in MODEL_TERMS:
+        offsets[name] = start
+        start += math.prod(shape)
+    offsets["end"] = start
+    return offsets
+
 
 class RobotState(PackedRecord):
     """One tick of robot feedback. Units SI; 6-vectors are ``[linear; angular]``.
 
     Vector fields are views into one buffer (:mod:`tactile_skills.packed`); matrices are plain
-    arrays. Assigning to a field copies into the state.
+    arrays, which a backend binds as views of its own model-term buffer
+    (:meth:`bind_model_terms`, so its state-mapping kernel refills them in place). Assigning to a
+    vector field copies into the state.
 
     Attributes:
         t: time since the start of the run (s).
@@ -85,6 +108,16 @@ class RobotState(PackedRecord):
         self.M_inv_JT = np.zeros((N_JOINTS, 6))
         self.Lambda = np.eye(6)
         self.coriolis = np.zeros(N_JOINTS)
+
+    def bind_model_terms(self, buf: FloatArray) -> None:
+        """Make ``R``, ``J``, ``M``, ``M_inv_JT``, ``Lambda`` and ``coriolis`` C-ordered views of
+        ``buf`` (float64, at least ``model_term_offsets()["end"]`` long, laid out as
+        :data:`MODEL_TERMS`), so one kernel argument refills them all. :meth:`copy` gives
+        independent arrays again."""
+        offsets = model_term_offsets()
+        for name, shape in MODEL_TERMS:
+            start = offsets[name]
+            object.__setattr__(self, name, buf[start:start + math.prod(shape)].reshape(shape))
 
     def copy(self) -> RobotState:
         """A deep copy that later ticks will not overwrite."""

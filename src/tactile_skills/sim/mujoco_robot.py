@@ -38,7 +38,7 @@ from tactile_skills.robot.sensing import (
     apply_joint_friction,
     perturb_inertials,
 )
-from tactile_skills.robot.state import N_JOINTS, RobotState
+from tactile_skills.robot.state import N_JOINTS, RobotState, model_term_offsets
 from tactile_skills.sim.panda import GRIPPER_CTRL_PER_M, ROBOT_BODIES
 from tactile_skills.sim.scene import Scene, robot_model
 from tactile_skills.sim.tools import TOOL_BODY
@@ -99,13 +99,7 @@ class MujocoRobot:
         self.fault: str | None = None
         self.fault_detail = ""
         self.state = RobotState()
-        nv = self.model.nv
-        self._J_full = np.zeros((6, nv))
-        self._jacp = self._J_full[:3]
-        self._jacr = self._J_full[3:]
-        self._MinvJT_full = np.zeros((6, nv))
-        self._A = np.zeros((6, 6))
-        self._M_full = np.zeros((nv, nv))
+        self._bind_read_buffers()
         self._tau_true = np.zeros(N_JOINTS)
         self._ft_raw = np.zeros(6)
         self._w = np.zeros(6)
@@ -179,40 +173,65 @@ class MujocoRobot:
         """Command the finger opening (m, 0 … 0.08); the position servo moves the fingers."""
         self.data.ctrl[self.scene.gripper_actuator] = float(np.clip(width, 0.0, 0.08)) * GRIPPER_CTRL_PER_M
 
-    def read(self) -> RobotState:
+    def _bind_read_buffers(self) -> None:
+        """The buffers :meth:`read` fills, allocated once: the state's model terms in one buffer,
+        MuJoCo's outputs as views, the work buffer of the kernel (MuJoCo writes the Jacobian and
+        the dense inertia into it), and the kernel itself (compiled or loaded from the cache)."""
+        from tactile_skills.robot.state_kernels import mujoco_read_kernel, mujoco_work_size
+
         m, d, st = self.model, self.data, self.state
-        n = N_JOINTS
-        st.t = d.time
-        st.q[:] = d.qpos[:n]
-        st.dq[:] = d.qvel[:n]
+        nv = m.nv
+        # The robot's kinematic tree: the dofs whose bodies share the arm's root (arm, fingers).
+        root = m.body_rootid[m.dof_bodyid[0]]
+        tree = np.flatnonzero(m.body_rootid[m.dof_bodyid] == root)
+        if not np.array_equal(tree, np.arange(tree.size)):
+            raise ValueError("the robot's dofs must be the scene's first ones")
+        self._tree_dofs = int(tree.size)
+        self._terms = np.zeros(model_term_offsets()["end"])
+        st.bind_model_terms(self._terms)
+        self._work = np.zeros(mujoco_work_size(nv, self._tree_dofs))
+        self._J_full = self._work[: 6 * nv].reshape(6, nv)
+        self._jacp = self._J_full[:3]
+        self._jacr = self._J_full[3:]
+        self._M_full = self._work[6 * nv : 6 * nv + nv * nv].reshape(nv, nv)
+        self._MinvJT_full = np.zeros((6, nv))
+        self._A = np.zeros((6, 6))
         site = self.scene.tcp_site
-        xmat = d.site_xmat[site]
-        st.p[:] = d.site_xpos[site]
-        st.R[:] = xmat.reshape(3, 3)
-        mujoco.mju_mat2Quat(st.quat, xmat)
-        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, site)
-        J = st.J
-        J[:] = self._J_full[:, :n]
-        np.dot(J, st.dq, out=st.twist)
+        self._mj_views = (d.qpos, d.qvel, d.site_xpos[site], d.site_xmat[site], d.qfrc_bias, d.qfrc_gravcomp)
+        self._fingers = (int(self.scene.finger_qpos[0]), int(self.scene.finger_qpos[1]))
+        self._read_kernel = mujoco_read_kernel()
+
+    def read(self) -> RobotState:
+        """The state after the last ``mj_step1``: two MuJoCo calls (``mj_jacSite``, ``mj_fullM``)
+        and one kernel (:func:`~tactile_skills.robot.state_kernels.mujoco_read_kernel`: copies,
+        quaternion, twist, ``M⁻¹Jᵀ``, ``Λ``, Coriolis and the wrench estimate
+        ``F_ext = Λ (M⁻¹Jᵀ)ᵀ τ_ext``, all in place)."""
+        m, d = self.model, self.data
+        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self.scene.tcp_site)
         mujoco.mj_fullM(m, d, self._M_full)
-        st.M[:] = self._M_full[:n, :n]
-        # M⁻¹Jᵀ from MuJoCo's factorisation of the whole inertia: the finger slides are free dofs
-        # of the simulated plant, so this is its exact task-space inertia (0.03 % from the
-        # rigid-gripper 7x7 one).
-        mujoco.mj_solveM(m, d, self._MinvJT_full, self._J_full)
-        st.M_inv_JT[:] = self._MinvJT_full[:, :n].T
-        task_space_inertia_into(st.Lambda, J, st.M_inv_JT, self._A)
-        np.subtract(d.qfrc_bias[:n], d.qfrc_gravcomp[:n], out=st.coriolis)
-        tau_ext = st.tau_ext
-        tau_ext[:] = self._tau_sensor.value
-        np.dot(st.M_inv_JT.T, tau_ext, out=self._w)
+        qpos, qvel, xpos, xmat, bias, gravcomp = self._mj_views
+        has_ft = self.scene.ft_sensor_adr is not None
+        flags = self._read_kernel(self.state.packed, self._terms, self._work, qpos, qvel, xpos, xmat, bias,
+                                  gravcomp, self._tau_sensor.value, self._ft_sensor.value, self._tcp_offset_flange,
+                                  d.time, self._tree_dofs, self._fingers[0], self._fingers[1], has_ft)
+        if flags:
+            self._read_fallback(flags)
+        return self.state
+
+    def _read_fallback(self, flags: int) -> None:
+        """What :meth:`read` does in numpy when the kernel found ``M`` or ``J M⁻¹Jᵀ`` not positive
+        definite (a singular pose, a NaN): MuJoCo's own solve for ``M⁻¹Jᵀ``, the pseudo-inverse for
+        ``Λ`` (:func:`~tactile_skills.robot.dynamics.task_space_inertia_into`), then the wrenches."""
+        from tactile_skills.robot.state_kernels import MASS_NOT_PD
+
+        st, n = self.state, N_JOINTS
+        if flags & MASS_NOT_PD:
+            mujoco.mj_solveM(self.model, self.data, self._MinvJT_full, self._J_full)
+            st.M_inv_JT[:] = self._MinvJT_full[:, :n].T
+        task_space_inertia_into(st.Lambda, st.J, st.M_inv_JT, self._A)
+        np.dot(st.M_inv_JT.T, st.tau_ext, out=self._w)
         np.dot(st.Lambda, self._w, out=st.wrench_ext_O)
         np.matmul(st.wrench_ext_O.reshape(2, 3), st.R, out=st.wrench_ext_tcp.reshape(2, 3))
-        if self.scene.ft_sensor_adr is not None:
-            self._ft_to_tcp(self._ft_sensor.value, st.wrench_ft_tcp)
-        fingers = self.scene.finger_qpos
-        st.gripper_width = d.qpos[fingers[0]] + d.qpos[fingers[1]]
-        return st
 
     def write(self, tau: FloatArray) -> None:
         m, d = self.model, self.data
@@ -277,8 +296,3 @@ class MujocoRobot:
         # F_env = -F_sensor - m g and M_env = -M_sensor - c × m g (about the flange).
         self._ft_raw[:3] = -raw[:3] - g_local
         self._ft_raw[3:] = -raw[3:] - cross_into(self._c3, self.scene.payload_com_flange, g_local)
-
-    def _ft_to_tcp(self, wrench_flange: FloatArray, out: FloatArray) -> None:
-        """Move a flange-frame wrench to the TCP (TCP axes are parallel to the flange's)."""
-        out[:3] = wrench_flange[:3]
-        out[3:] = wrench_flange[3:] - cross_into(self._c3, self._tcp_offset_flange, wrench_flange[:3])
