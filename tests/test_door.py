@@ -1,4 +1,5 @@
-"""The door (seed A.3 §4.2): latch and hook block it by contact; lifting the handle throws the hook."""
+"""The door (seed A.3 §4.2, Fig. 8): latch and hook block it by contact; lifting the handle turns the hook up,
+where it stays."""
 
 from __future__ import annotations
 
@@ -45,11 +46,15 @@ def test_locked_door_opens_only_after_the_hook_is_thrown() -> None:
 
 
 @pytest.mark.slow
-def test_lifting_the_handle_of_an_unlocked_door_locks_it() -> None:
-    rig = door_rig(locked=False)
+def test_the_hook_stays_up_whatever_the_handle_does_next() -> None:
+    rig = door_rig(locked=True)
     lift(rig)
-    assert rig.mech.locked()
-    assert press_and_pull(rig) < 1.0
+    lift(rig)  # a second lift does not lock it again (no push-push cam)
+    assert not rig.mech.locked() and not rig.mech.lock_set
+    assert press_and_pull(rig) > 15.0
+    rig.explorer.reset()
+    rig.mech.set_lock(True)  # a reset puts the detent back with the hook
+    assert rig.mech.locked() and press_and_pull(rig) < 1.0
 
 
 @pytest.mark.slow

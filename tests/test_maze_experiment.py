@@ -65,7 +65,7 @@ def test_a_taught_goal_beside_the_corridor_is_refused_in_one_line() -> None:
 
 def test_maze_fixture_validation() -> None:
     assert resolve_layout("seed_maze_locked").name == "seed_maze_locked.txt"
-    with pytest.raises(ConfigError, match="packaged: seed_maze, seed_maze_locked"):
+    with pytest.raises(ConfigError, match="packaged: locked_long_dead_end, seed_maze, seed_maze_locked"):
         resolve_layout("no_such_maze")
     with pytest.raises(ValueError, match="euler_deg"):
         Maze(name="m", euler_deg=(0.0, 0.0, 30.0))
@@ -118,3 +118,7 @@ def test_quick_locked_maze_is_solved_where_the_shortest_path_fails(tmp_path: Pat
     assert r["episodes_to_converge"]["first_optimal"]["seeds"] == 20
     assert r["episodes_to_converge"]["first_optimal"]["mean"] <= 10.0
     assert q["physical_transitions"] < 60 < q["transitions"]
+    # the learner that finds its history: every seed converges, on the visit of the key cell
+    found = q["learned_history"]
+    assert found["episodes_to_converge"]["converged_seeds"] == 20 and found["final_greedy_reaches_goal"] == 20
+    assert all(any("visited in this episode" in f for fs in h.values() for f in fs) for h in found["history_chosen"])

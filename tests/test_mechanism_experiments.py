@@ -31,12 +31,18 @@ def test_door_quick(tmp_path: Path) -> None:
     data = results("door", tmp_path)
     assert data["nodes_found"] == data["nodes_true"] == 4
     assert data["shortest_path_opens"] == {"unlocked": True, "locked": False}
-    # one general policy per seed, learned within the quick run's episodes (DOOR_Q) ...
-    conv = data["episodes_to_converge"]
-    assert conv["converged_seeds"] >= 18
-    # ... whose greedy plans open both doors when executed on the robot, graded by the hinge
-    truth = data["learned_policy_opens_door_truth"]["per_seed"]
-    assert all(truth[i] for i, e in enumerate(conv["per_seed"]) if e is not None)
+    assert data["learning_seeds"] == list(range(1000, 1020))
+    for name, learner in data["learners"].items():
+        # a seed whose final decided plans were general on the memoised physics opens both doors when
+        # its plans are executed afresh, graded by the hinge
+        greedy, truth = learner["final_greedy_steps"], learner["learned_policy_opens_door_truth"]["per_seed"]
+        general = [u == data["unlocked_optimal_steps"] and lk is not None
+                   for u, lk in zip(greedy["unlocked"], greedy["locked"], strict=True)]
+        assert all(t for t, g in zip(truth, general, strict=True) if g), name
+        assert learner["episodes_to_first_general"]["converged_seeds"] >= 15, name
+    # the learned history tells the pull at B apart by the visit of D (the hook turned up)
+    chosen = data["learners"]["learned_history"]["history_chosen"]
+    assert sum(any("visited" in f for fs in h.values() for f in fs) for h in chosen) >= 15
     # the robot's open door is the angle a person taught, with a person's error
     task = data["task"]
     assert task["angle_error_deg"] == ANGLE_ERROR_DEG and 0.0 < abs(task["teaching_error_deg"]) < 3 * ANGLE_ERROR_DEG

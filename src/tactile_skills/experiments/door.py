@@ -1,12 +1,18 @@
 """Seed A.3 §4.2: learning to open a door with a hook lock, locked or not — experiment ``door``.
 
-The door (:mod:`tactile_skills.sim.door`) starts locked for the discovery; Q(λ) on κ = 3
-histories with α = 0.1 (deviations from the seed's κ = 1 and α = 0.9, see :data:`DOOR_Q`)
-learns one policy for locked and unlocked doors (the lock state of each episode alternates and
-is not observed). Edges are executed physically by
-:class:`~tactile_skills.learning.physical.PhysicalEnvironment` (outcomes memoised per (edge, cam
-state)). The graph's shortest path and every seed's final learned policy are executed on a
-locked and on an unlocked door and graded by the hinge.
+The door (:mod:`tactile_skills.sim.door`, seed A.3 Fig. 8a) starts locked for the discovery;
+Q(λ) on κ = 1 histories with the seed's α, γ, ε and reward (:data:`DOOR_Q`) learns one policy for
+locked and unlocked doors: each episode's door is locked or not at random and the learner is not
+told. A locked door shows itself only through the physics: the pull at B is blocked, the robot
+stays at B, and the state after it is (B, B), the blocked pose recorded as the previous pose
+(seed A.3 eq. (10) with κ = 1; §4.2: "the system applying action 1 remains in the same position
+B. This way, the algorithm recognizes that the door is locked"). Edges are executed physically by
+:class:`~tactile_skills.learning.physical.PhysicalEnvironment` (outcomes memoised per (edge, lock
+state)). The graph's shortest path and every seed's final learned policy are executed on a locked
+and on an unlocked door and graded by the hinge.
+
+The learning seeds are :data:`LEARN_SEED0` + 20 ``--seed`` + 0 … 19: seeds ≥ 1000, none of which
+was used to choose anything here.
 
 What the robot is told: the angle at which the door counts as open, taught by a person
 (:func:`teach_door`, ``--set teach_error``); the door's geometry (hinge and handle, through
@@ -18,9 +24,9 @@ shared with the other mechanisms (:mod:`~tactile_skills.experiments.mechanism_co
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -39,9 +45,9 @@ from tactile_skills.experiments.mechanism_common import (
     save_graph,
     stats,
 )
-from tactile_skills.geometry.rotations import FloatArray
+from tactile_skills.geometry.rotations import FloatArray, matrix_from_quat
 from tactile_skills.learning.discovery import DiscoveryConfig, discover
-from tactile_skills.learning.graph import EdgeKey
+from tactile_skills.learning.graph import EdgeKey, TaskGraph
 from tactile_skills.learning.physical import ConstraintExplorer, PhysicalEnvironment
 from tactile_skills.learning.qlearning import QLearner, QLearningConfig, shortest_path_plan
 from tactile_skills.learning.task import ANGLE_ERROR_DEG, OPTION, TaskDescription, check_error, teach
@@ -67,38 +73,32 @@ DOOR_GOAL_MARGIN_DEG = 1.5
 DOOR_NODES_TRUE = 4
 DOOR_DISCOVERY = DiscoveryConfig(path_tolerance=0.005, node_tolerance=0.02, min_divergence=0.02, kappa=1,
                                  explore_goal=False)
-#: Q-learning of the door: the seed's γ, ε and reward 20/k, but not its κ = 1 and α = 0.9.
+#: Q-learning of the door: the seed's κ = 1 (§4.2), α = 0.9, γ = 0.92, ε = 0.8 and reward 20/k
+#: (§4), with Watkins's Q(λ) traces (§4.2: "enhanced with eligibility traces" [41]). λ is not
+#: given in the seed; 0.9 as in the locked maze. With the hook held up by its detent a κ = 1
+#: policy is consistent for both doors: (A) down, (B, A) pull, and after a blocked pull (B, B)
+#: up, (A, B) up, (D, A) down, (A, D) down, (B, A) pull — the seed's locked path A B B A D A B C.
 #:
-#: * κ = 3. The seed picks κ so that the states are Markov (§3.3.1). Our graph splits the
-#:   handle's stroke at the start node A (between B, handle down, and D, hook thrown), and the
-#:   hook is a push-push cam, so whether the door is locked is the hidden start state and the
-#:   parity of the lifts since. A failed pull shows up as the state (B, B); κ = 1 forgets it at
-#:   the next step: (A, B) "lifted after a failed pull" (throw the hook next) is the same state
-#:   as a random lift from B on a door of unknown state (pull first). Measured with the seed's
-#:   α and with α = 0.1, λ = 0.9: 0/20 and 3/20 seeds converge in 60 episodes. With any finite
-#:   κ a policy can wash the failure out of its window by moving back and forth into a state
-#:   whose value averages locked and unlocked doors; κ = 3 is the smallest window that keeps the
-#:   failure in every state from the failed pull to the throw of the hook, (B, B) → (A, B, B)
-#:   → (D, A, B, B) (κ = 2: 17/20 converged, 8 losses of a general policy over the seeds;
-#:   κ = 3: 20/20, 2 losses; κ = 4: 20/20, 1 loss — same α, λ, 60 episodes).
-#: * α = 0.1. The first pull at B succeeds on an unlocked door and fails on a locked one, and
-#:   every aliased state mixes both, so the transitions are stochastic for the learner; a
-#:   constant gain averages over about 1/α visits, while α = 0.9 keeps the last outcome and the
-#:   greedy policy flips after every locked episode (κ = 3, λ = 0.9: α = 0.9 converges in 6/20
-#:   seeds, α = 0.05–0.2 in 19–20/20).
-#: * λ = 0.9 (Watkins's traces, seed §4.2 "enhanced with eligibility traces", λ not given; as in
-#:   the locked maze).
-#: The seed's reward 20/k is kept: a constant reward converged in fewer seeds (κ = 2, α = 0.1,
-#: λ = 0.9: 6/20 against 17/20), as 20/k also charges the detours that wash out the window.
-#: The figures above were measured before the cam re-armed half-way down (sim/door.py); with the
-#: repeatable cam, quick runs (40 episodes) converge in 1/20 seeds (κ = 1, α = 0.9), 5/20 (κ = 1,
-#: α = 0.1), 19/20 (κ = 2, α = 0.1) and the full run (κ = 3) in 20/20 after 15.7 ± 11.8 episodes.
-#: Neither the traces nor less exploration rescue κ = 1 (quick runs, converged seeds of 20):
-#: naive Q(λ) (``--set traces=naive``, λ = 0.9) 3/20 (α = 0.9), 2/20 (α = 0.3), 2/20 (α = 0.1);
-#: ε = 0.2 10/20 (α = 0.9), 12/20 after 8.3 ± 8.7 (α = 0.1); ε = 0.5 4/20 (α = 0.9), 14/20 after
-#: 13.3 ± 12.7 (α = 0.1). Less exploration speeds up κ = 3 but converges in fewer seeds: α = 0.1,
-#: ε = 0.5 17/20 after 8.1 ± 4.8; ε = 0.2 12/20 after 9.2 ± 3.8.
-DOOR_Q = QLearningConfig(kappa=3, alpha=0.1, trace_decay=0.9)
+#: Measured (full run, seeds 1000–1019): a general greedy policy appears after 9.0 ± 8.8 episodes
+#: in 20/20 seeds but stays general to the end of the run in 2/20; the history learner
+#: (``history="learned"``) finds "D visited" at (B, A) and (A, B) and does not change that (3/20).
+#: Why, on a model of the door's memoised transitions (development seeds 0–19, 60 episodes):
+#: the first pull at B succeeds or not with the door's hidden start state, which no history before
+#: it shows, and α = 0.9 keeps the last outcome; the reward 20/k counts the episode's ε = 0.8
+#: exploratory steps, and α = 0.9 keeps the last episode's. So Q at A tracks the last episode's
+#: door and length, and the greedy choice between "down first" (unlocked 2, locked 7) and "up
+#: first" (4 on both) flips. Even a learner told the full history it needs (D visited, pull
+#: blocked) stays general in only 6/20 seeds with α = 0.9; neither naive traces, other λ,
+#: ε 0.1–0.5, nor the reward held at 20 (which makes "up first" the better policy in expectation,
+#: γ³·20 > ½ (γ + γ⁶)·20) reach the seed's ≈ 7 episodes.
+DOOR_Q = QLearningConfig(kappa=1, trace_decay=0.9)
+#: The seed's general policy on a locked door, A B B A D A B C (§4.2: "it moves to states 3, 4, 5,
+#: 6, and 7 to unlock and open the door"): transitions.
+SEED_LOCKED_PATH = 7
+#: The first learning seed (module docstring).
+LEARN_SEED0 = 1000
+#: Share of the episodes whose door is locked.
+LOCKED_SHARE = 0.5
 
 
 def teach_door(error_deg: float = 0.0, seed: int = 0) -> TaskDescription:
@@ -153,20 +153,29 @@ def door_rig(locked: bool = True, teach_error: float = 0.0, seed: int = 0) -> Do
 
 @dataclass
 class DoorLearning:
-    """Q-learning of the door over seeds: learning cost per episode, convergence, and each seed's
-    final decided greedy plans (:func:`decided_plan`) for an unlocked and a locked door."""
+    """Q-learning of the door over seeds: the transitions of each episode (seed A.3 Fig. 9) by the
+    door's lock state (NaN where the episode's door was the other one), convergence, and each
+    seed's final decided greedy plans (:func:`decided_plan`) for an
+    unlocked and a locked door."""
 
-    cost: dict[str, list[list[int]]] = field(default_factory=lambda: {"unlocked": [], "locked": []})
+    cost: dict[str, list[list[float]]] = field(default_factory=lambda: {"unlocked": [], "locked": []})
     greedy: dict[str, list[list[int | None]]] = field(default_factory=lambda: {"unlocked": [], "locked": []})
     converged: list[int | None] = field(default_factory=list)
     plans: dict[str, list[list[EdgeKey] | None]] = field(default_factory=lambda: {"unlocked": [], "locked": []})
+    seeds: list[int] = field(default_factory=list)
+    #: the first episode after which the greedy policy was general, whether or not it stayed so
+    first_general: list[int | None] = field(default_factory=list)
+    #: the history each seed's learner found (``history="learned"``, :meth:`HistoryModel.chosen`)
+    histories: list[dict[str, list[str]]] = field(default_factory=list)
+    #: the transitions each seed's learned history could not tell apart (:meth:`HistoryModel.random_transitions`)
+    random_transitions: list[list[str]] = field(default_factory=list)
 
 
-def learn_door(env: PhysicalEnvironment, unlocked_optimal: int, episodes: int, config: QLearningConfig) -> DoorLearning:
-    """Q(λ) on κ-histories; episodes alternate unlocked / locked (the learner is not told).
-
-    Alternating gives every seed the same, balanced share of both doors; nothing in a κ-history
-    tells the learner the episode's number, so the door is unknown to it all the same.
+def learn_door(env: PhysicalEnvironment, unlocked_optimal: int, episodes: int, config: QLearningConfig,
+               seeds: Sequence[int], names: Mapping[int, str] | None = None) -> DoorLearning:
+    """Q(λ) on κ-histories; each episode's door is locked with probability :data:`LOCKED_SHARE`,
+    drawn from the seed (the learner is not told); ``names`` name the nodes in the report of the
+    learned history.
 
     After every episode the greedy policy (:meth:`QLearner.greedy_plan`, which fails on a tied
     choice) of the one Q table is rolled out on an unlocked and on a locked door; the run has
@@ -174,20 +183,21 @@ def learn_door(env: PhysicalEnvironment, unlocked_optimal: int, episodes: int, c
     unlocked door along its shortest path and also opens the locked door — the general policy of
     seed A.3 §4.2.
     """
-    out = DoorLearning()
-    for seed in range(SEEDS):
+    out = DoorLearning(seeds=list(seeds))
+    for seed in seeds:
         learner = QLearner(config, seed=seed)
-        costs: dict[str, list[int]] = {"unlocked": [], "locked": []}
+        doors = np.random.default_rng([seed, 1])
+        costs: dict[str, list[float]] = {"unlocked": [], "locked": []}
         greedy: dict[str, list[int | None]] = {"unlocked": [], "locked": []}
         plans: dict[str, list[EdgeKey] | None] = {}
         general = []
-        for e in range(episodes):
-            kind = "locked" if e % 2 else "unlocked"
-            env.initial_world_state = (kind == "locked", True)
+        for _ in range(episodes):
+            kind = "locked" if doors.random() < LOCKED_SHARE else "unlocked"
+            env.initial_world_state = kind == "locked"
             steps, _, _, _ = learner.episode(env)
-            costs[kind].append(steps)
             for label in ("unlocked", "locked"):
-                env.initial_world_state = (label == "locked", True)
+                costs[label].append(float(steps) if label == kind else math.nan)
+                env.initial_world_state = label == "locked"
                 plan = plans[label] = decided_plan(learner, env)
                 greedy[label].append(None if plan is None else len(plan))
             general.append(greedy["unlocked"][-1] == unlocked_optimal and greedy["locked"][-1] is not None)
@@ -196,12 +206,30 @@ def learn_door(env: PhysicalEnvironment, unlocked_optimal: int, episodes: int, c
             if not general[e - 1]:
                 break
             converged = e
+        out.first_general.append(next((e + 1 for e, g in enumerate(general) if g), None))
+        out.histories.append(learner.history.chosen(names) if learner.history is not None else {})
+        out.random_transitions.append(learner.history.random_transitions(names) if learner.history is not None
+                                      else [])
         for label in ("unlocked", "locked"):
             out.cost[label].append(costs[label])
             out.greedy[label].append(greedy[label])
             out.plans[label].append(plans[label])
         out.converged.append(converged)
     return out
+
+
+def node_names(graph: TaskGraph, door: Door) -> dict[int, str]:
+    """The report's names of the discovered nodes (seed A.3 Fig. 8a): A the start, C the goal, B
+    and D the others below and above the start's grip (the handle down, up). For the report
+    only; the learner does not use them."""
+    assert graph.start is not None and graph.goal is not None
+    names = {graph.start: "A", graph.goal: "C"}
+    up = np.asarray(matrix_from_quat(door.quat))[:, 2]
+    z0 = float(graph.position(graph.start) @ up)
+    for n in graph.nodes:
+        if n not in names:
+            names[n] = "D" if float(graph.position(n) @ up) > z0 else "B"
+    return names
 
 
 def execute_on_physics(rig: DoorRig, env: PhysicalEnvironment, locked: bool, plan: Sequence[EdgeKey] | None) -> bool:
@@ -219,21 +247,44 @@ def execute_on_physics(rig: DoorRig, env: PhysicalEnvironment, locked: bool, pla
     return rig.mech.door_angle() >= math.radians(DOOR_GOAL_DEG)
 
 
+def _comparisons(label: str, learning: DoorLearning, general: list[bool], config: QLearningConfig,
+                 greedy: dict[str, list[int | None]]) -> list[Comparison]:
+    """The report's rows of one learner, beside the seed's Fig. 9."""
+    conv, first = stats(learning.converged), stats(learning.first_general)
+    costs = {k: sorted({c for c in v if c is not None}) for k, v in greedy.items()}
+    return [
+        Comparison(f"{label}: episodes to a general policy that stays general",
+                   fmt(conv), "≈ 7 (6 on average, Fig. 9)",
+                   f"κ = {config.kappa}, α = {config.alpha:g}, γ = {config.gamma:g}, ε = {config.epsilon:g}, "
+                   f"λ = {config.trace_decay}, {config.traces} traces, history {config.history}; doors locked at "
+                   "random; the greedy plan must open the unlocked door on its shortest path and the locked door "
+                   "after every remaining episode"),
+        Comparison(f"{label}: episodes to the first general greedy policy", fmt(first), "≈ 7 (Fig. 9)",
+                   "whether or not it stayed general"),
+        Comparison(f"{label}: final plans that open both doors (hinge > 20°)",
+                   f"{sum(general)} / {SEEDS}", "general policy learned",
+                   f"greedy plan costs (transitions): unlocked {costs['unlocked'] or '—'}, locked "
+                   f"{costs['locked'] or '—'}; every seed's final plans executed on the robot, graded by the hinge"),
+    ]
+
+
 @experiment("door", "Learning to open a door with a hook lock, locked or not", "seed A.3 §4.2, Fig. 8-9",
-            options={"kappa": "previous nodes κ in a learner's state (default 3)",
-                     "alpha": "learning rate α (default 0.1)", "epsilon": "exploration rate ε (default 0.8)",
+            options={"kappa": "previous nodes κ in a learner's state (default 1)",
+                     "alpha": "learning rate α (default 0.9)", "epsilon": "exploration rate ε (default 0.8)",
                      "trace_decay": "eligibility trace decay λ (default 0.9)",
                      "traces": "watkins (default) or naive Q(λ) traces",
                      OPTION: f"σ of the person's taught open angle, degrees (default {ANGLE_ERROR_DEG:g})"})
 def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
-    """The robot holds the lever handle of a door whose hook lock is thrown by lifting the handle
-    (a push-push cam); the latch is released by pressing it down. It discovers the door's graph by
-    probing down, up, pull and push with the CSF controller from a locked door (κ = 1), then
-    learns with Q(λ) on κ-histories (:data:`DOOR_Q`) one policy that opens the door whether it is
-    locked or not; each episode's edges are executed on the robot (memoised per lock state). The
-    graph's shortest path and each seed's final learned policy are executed on a locked and an
-    unlocked door and graded on the hinge angle (> 20°). The robot's own test of an open door is
-    the angle a person taught (:func:`teach_door`, ``--set teach_error``)."""
+    """The robot holds the lever handle of a door whose hook is turned up by lifting the handle
+    (position D), where it stays; the latch is released by pressing the handle down (B). It
+    discovers the door's graph by probing down, up, pull and push with the CSF controller from a
+    locked door, then learns with Q(λ) (:data:`DOOR_Q`: κ = 1, the seed's α, γ, ε and reward) one
+    policy that opens the door whether it is locked or not, and again with the history found by
+    the learner (:class:`~tactile_skills.learning.history.HistoryModel`, beyond the seed). Each
+    episode's door is locked at random; its edges are executed on the robot (memoised per lock
+    state). The graph's shortest path and each seed's final learned policy are executed on a
+    locked and an unlocked door and graded on the hinge angle (> 20°). The robot's own test of an
+    open door is the angle a person taught (:func:`teach_door`, ``--set teach_error``)."""
     episodes = 40 if ctx.quick else 60
     config = ctx.config_options(QLearningConfig, DOOR_Q, ("kappa", "alpha", "epsilon", "trace_decay", "traces"))
     teach_error = ctx.float_option(OPTION, ANGLE_ERROR_DEG)
@@ -247,15 +298,17 @@ def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     save_graph(ctx, graph, "door_graph.json")
     rig.explorer.reset()
     rig.mech.set_lock(True)
-    def set_cam(state: Hashable) -> None:
-        lock_set, armed = cast(tuple[bool, bool], state)
-        rig.mech.set_lock(lock_set, armed)
-
-    env = PhysicalEnvironment(rig.explorer, graph, rig.mech.cam_state, set_cam)
+    # the memo's key (physics only): the detent's state; the learner sees the nodes reached
+    env = PhysicalEnvironment(rig.explorer, graph, lambda: rig.mech.lock_set,
+                              lambda locked: rig.mech.set_lock(bool(locked)))
     unlocked_optimal = int(nx.shortest_path_length(nx.DiGraph(graph.nx), graph.start, graph.goal))
-    ctx.progress("Q-learning over 20 seeds", 0.4)
-    learning = learn_door(env, unlocked_optimal, episodes, config)
-    ctx.progress("grading the learned policy on the robot", 0.8)
+    ctx.progress(f"Q-learning over {SEEDS} seeds", 0.4)
+    seeds = range(LEARN_SEED0 + SEEDS * ctx.seed, LEARN_SEED0 + SEEDS * (ctx.seed + 1))
+    learned_config = config.model_copy(update={"history": "learned"})
+    names = node_names(graph, rig.door)
+    learners = {name: (cfg, learn_door(env, unlocked_optimal, episodes, cfg, seeds, names))
+                for name, cfg in (("seed", config), ("learned_history", learned_config))}
+    ctx.progress("grading the learned policies on the robot", 0.8)
     # executed after the last use of env: these runs move the robot behind the memo's back
     runs: dict[tuple[bool, tuple[EdgeKey, ...] | None], bool] = {}
 
@@ -266,28 +319,41 @@ def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
             runs[key] = execute_on_physics(rig, env, locked, plan)
         return runs[key]
 
-    opened = {label: [opens(label == "locked", plan) for plan in learning.plans[label]]
-              for label in ("unlocked", "locked")}
     shortest_plan = shortest_path_plan(graph)
     shortest = {label: opens(label == "locked", shortest_plan) for label in ("unlocked", "locked")}
-    general_truth = [u and lk for u, lk in zip(opened["unlocked"], opened["locked"], strict=True)]
-    conv = stats(learning.converged)
-    final_greedy = {label: [g[-1] for g in learning.greedy[label]] for label in ("unlocked", "locked")}
+    results: dict[str, Any] = {}
+    comparisons = []
+    for name, (cfg, learning) in learners.items():
+        opened = {label: [opens(label == "locked", plan) for plan in learning.plans[label]]
+                  for label in ("unlocked", "locked")}
+        general_truth = [u and lk for u, lk in zip(opened["unlocked"], opened["locked"], strict=True)]
+        final_greedy = {label: [g[-1] for g in learning.greedy[label]] for label in ("unlocked", "locked")}
+        results[name] = {
+            "q_learning": cfg.model_dump(),
+            "episodes_to_converge": {**stats(learning.converged), "per_seed": learning.converged},
+            "episodes_to_first_general": {**stats(learning.first_general), "per_seed": learning.first_general},
+            "final_greedy_steps": final_greedy,
+            "learned_policy_opens_door_truth": {**{label: sum(v) for label, v in opened.items()},
+                                                "both": sum(general_truth), "seeds": SEEDS,
+                                                "per_seed": general_truth},
+            "history_chosen": learning.histories,
+            "random_transitions": learning.random_transitions,
+        }
+        comparisons += _comparisons("κ = 1, seed's settings" if name == "seed" else "κ = 1 + learned history",
+                                    learning, general_truth, cfg, final_greedy)
+    seed_run = learners["seed"][1]
     metrics: dict[str, Any] = {
         "nodes_found": len(graph),
         "nodes_true": DOOR_NODES_TRUE,
         "edges_found": len(graph.edges),
         "exploration_time_s": found.exploration_time_s,
         "probes": found.probes,
-        "episodes_to_converge": {**conv, "per_seed": learning.converged},
+        "episodes_to_converge": results["seed"]["episodes_to_converge"],
         "episodes": episodes,
-        "q_learning": config.model_dump(),
+        "learning_seeds": seed_run.seeds,
         "unlocked_optimal_steps": unlocked_optimal,
-        "final_greedy_steps": final_greedy,
+        "learners": results,
         "shortest_path_opens": shortest,
-        "learned_policy_opens_door_truth": {**{label: sum(v) for label, v in opened.items()},
-                                            "both": sum(general_truth), "seeds": SEEDS,
-                                            "per_seed": general_truth},
         "physical_transitions": env.physical_steps,
         "physical_time_s": env.physical_time_s,
         "equivalent_learning_time_s": env.equivalent_time_s,
@@ -296,23 +362,13 @@ def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
                  "teaching_error_deg": rig.task.angle("open") - DOOR_GOAL_DEG},
     }
     assert graph.start is not None
-    locked_cost = float(np.median([float(c) for c in final_greedy["locked"] if c is not None] or [math.nan]))
-    labels = {graph.start: "A (closed)", graph.goal: "C (open)"}
-    figures = [
-        graph_figure(ctx, found, (0, 2), "door: discovered graph (x-z of the grip)", "door_graph.png", labels),
-        band_figure(ctx, {k: np.array(v, dtype=float) for k, v in learning.cost.items()},
-                    {"unlocked": float(unlocked_optimal), "locked": locked_cost},
-                    "states visited before opening", "door", "door_learning.png"),
-    ]
-    comparisons = [
-        Comparison("episodes to a general policy (locked and unlocked)",
-                   fmt(conv), "≈ 7 (6 on average)",
-                   f"Q(λ), κ = {config.kappa}, α = {config.alpha:g}, λ = {config.trace_decay:g} (seed: κ = 1, "
-                   "α = 0.9); episodes alternate unlocked/locked; the greedy policy must open both doors to the "
-                   "end of the run"),
-        Comparison("final learned policies that open both doors (hinge > 20°)",
-                   f"{sum(general_truth)} / {SEEDS}", "general policy learned",
-                   "every seed's final greedy plans executed on the robot, graded by the mechanism"),
+    labels = {n: {"A": "A (closed)", "C": "C (open)"}.get(name, name) for n, name in names.items()}
+    figures = [graph_figure(ctx, found, (0, 2), "door: discovered graph (x-z of the grip)", "door_graph.png", labels)]
+    for name, (_, learning) in learners.items():
+        figures.append(band_figure(ctx, {k: np.array(v, dtype=float) for k, v in learning.cost.items()},
+                                   {"unlocked": float(unlocked_optimal), "locked": float(SEED_LOCKED_PATH)},
+                                   "transitions before opening", f"door ({name})", f"door_learning_{name}.png"))
+    comparisons += [
         Comparison("nodes found / true", f"{len(graph)} / {DOOR_NODES_TRUE}", "A, B, C, D (Fig. 8)", ""),
         Comparison("shortest path on a locked door", "opens" if shortest["locked"] else "fails",
                    "fails (§5)", "Dijkstra on the edges' lengths, executed blindly, graded by the hinge angle"),
@@ -320,9 +376,8 @@ def door_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     notes = [f"Taught: the door counts as open for the robot beyond {rig.task.angle('open'):.2f}° + "
              f"{DOOR_GOAL_MARGIN_DEG:g}° on its grip (a person's teaching, σ {teach_error:g}°); graded at "
              f"{DOOR_GOAL_DEG:g}° on the hinge.",
-             "The door's hook is thrown by a push-push cam on the handle's lift (a mechanism model); "
-             "the lock blocks the door by contact (tongues and keepers).",
+             "The door's hook is turned up by a full lift of the handle and held there by a detent (a mechanism "
+             "model); the lock blocks the door by contact (tongues and keepers).",
+             f"Learning seeds {seed_run.seeds[0]}…{seed_run.seeds[-1]}, not used to choose anything.",
              "No probe starts at the open door (the task ends there, seed Algorithm 1 line 8)."]
     return ExperimentOutput(metrics=metrics, comparisons=comparisons, figures=figures, notes=notes)
-
-

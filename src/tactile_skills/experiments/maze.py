@@ -28,7 +28,11 @@ the start node") is a scripted impedance move; from there:
      (edge, gate state) pair is executed physically once and memoised; the robot time a real
      robot would spend on all episodes is reported as well. States carry ``κ = 1`` previous
      node (seed eq. (10)) with eligibility traces (λ = 0.9) and the held reward; the seed's
-     shortest-path alternative is executed on the robot and fails.
+     shortest-path alternative is executed on the robot and fails. Beside it, the same learner
+     with the history it finds itself (``history="learned"``,
+     :mod:`~tactile_skills.learning.history`, beyond the seed), and the history it chose: the
+     packaged ``locked_long_dead_end`` puts the key at the end of a long dead end on the other
+     branch from the gate, where no small κ tells whether the key was visited.
 
    Convergence: the first episode after which the greedy policy stays on the optimal number of
    transitions (:func:`~tactile_skills.learning.qlearning.episodes_to_converge`); the optimum is
@@ -50,7 +54,7 @@ discovers; the layout file is the simulator's truth, for grading.
 from __future__ import annotations
 
 import time
-from collections import deque
+from collections import Counter, deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -290,6 +294,8 @@ class Learning:
     records: list[list[EpisodeRecord]]
     converged: list[int | None]
     first_optimal: list[int | None]
+    #: the history each seed's learner found (``history="learned"``), else empty
+    histories: list[dict[str, list[str]]]
 
     def stats(self) -> dict[str, Any]:
         done = [c for c in self.converged if c is not None]
@@ -305,9 +311,11 @@ class Learning:
 
 
 def learn(label: str, env: Environment, config: QLearningConfig, optimal: int, episodes: int) -> Learning:
-    records = [QLearner(config, seed=seed).learn(env, episodes) for seed in range(SEEDS)]
+    learners = [QLearner(config, seed=seed) for seed in range(SEEDS)]
+    records = [learner.learn(env, episodes) for learner in learners]
     return Learning(label, records, [episodes_to_converge(r, optimal) for r in records],
-                    [next((e.episode for e in r if e.greedy_steps == optimal), None) for r in records])
+                    [next((e.episode for e in r if e.greedy_steps == optimal), None) for r in records],
+                    [learner.history.chosen() if learner.history is not None else {} for learner in learners])
 
 
 # -- figures -------------------------------------------------------------------------------
@@ -598,14 +606,20 @@ def maze_locked_experiment(ctx: ExperimentContext) -> ExperimentOutput:
     config = QLearningConfig(kappa=1, trace_decay=0.9, reward_over_steps=False)
     episodes = LOCKED_EPISODES if ctx.quick else 2 * LOCKED_EPISODES
     with_history = learn("κ = 1, Q(λ), reward held", env, config, optimal, episodes)
+    found = learn("κ = 1 + learned history", env, config.model_copy(update={"history": "learned"}), optimal,
+                  episodes)
     memoryless = learn("κ = 0", env, QLearningConfig(reward_over_steps=False, max_steps=60), optimal, 10)
-    figures.append(learning_figure(ctx, [with_history], optimal, "learning_curve.png"))
+    figures.append(learning_figure(ctx, [with_history, found], optimal, "learning_curve.png"))
     stats = with_history.stats()
     successes = sum(recs[-1].greedy_steps is not None for recs in with_history.records)
+    found_stats = found.stats()
+    found_successes = sum(recs[-1].greedy_steps is not None for recs in found.records)
     metrics["episodes_to_converge"] = stats
     metrics["q_learning"] = {
         "optimal_steps": optimal, "kappa": 1, "trace_decay": 0.9, "episodes": episodes,
         "final_greedy_reaches_goal": successes,
+        "learned_history": {"episodes_to_converge": found_stats, "final_greedy_reaches_goal": found_successes,
+                            "history_chosen": found.histories},
         "memoryless_final_greedy_reaches_goal": sum(recs[-1].greedy_steps is not None
                                                     for recs in memoryless.records),
         "physical_transitions": env.physical_steps, "physical_robot_time_s": env.physical_time_s,
@@ -626,6 +640,13 @@ def maze_locked_experiment(ctx: ExperimentContext) -> ExperimentOutput:
                    f"{_fmt(stats['mean'])} ± {_fmt(stats['std'])}", "—",
                    "a κ = 1 state does not tell whether the key was visited earlier in the episode, so "
                    "exploratory episodes keep revising the gate node's values (the same on the synthetic world)"),
+        Comparison("Q-learning with the history it found (κ = 1 + learned, beyond the seed)",
+                   f"{found_stats['converged_seeds']}/20 seeds stay optimal, from episode {_fmt(found_stats['mean'])}"
+                   f" ± {_fmt(found_stats['std'])}; the final greedy policy reaches the goal in {found_successes}/20",
+                   "κ chosen by the user (§3.3.1)",
+                   "states extended where the same state and action led to different nodes; chosen (seed 0): "
+                   f"{_history_text(found.histories[0])} (key cell: node {_key_node(graph, rig.layout)}, truth); "
+                   "with the gate locked at the start, reaching the goal means the key was visited"),
         Comparison("Q-learning without history (κ = 0)",
                    f"greedy policy reaches the goal in {metrics['q_learning']['memoryless_final_greedy_reaches_goal']}"
                    "/20 seeds", "—", "the gate's state is not in a κ = 0 state"),
@@ -691,6 +712,18 @@ def _baseline_figure(ctx: ExperimentContext, metrics: dict[str, Any], hierarchic
     fig.suptitle("learning without the constraints (hatched: budget spent without success, a lower bound)",
                  fontsize=9)
     return save(fig, ctx.path("baseline.png"))
+
+
+def _history_text(chosen: dict[str, list[str]]) -> str:
+    """The features a learner found, each with the number of base windows it extends."""
+    counts = Counter(f for features in chosen.values() for f in features)
+    return "; ".join(f"{f} (at {n} windows)" for f, n in counts.most_common()) or "none"
+
+
+def _key_node(graph: TaskGraph, layout: MazeLayout) -> int | None:
+    """The discovered node at the key cell (the layout's truth, for the report)."""
+    kinds = layout.true_graph().nodes
+    return next((n for n, c in match_nodes(graph, layout).items() if kinds[c]["kind"] is MazeNode.KEY), None)
 
 
 def _fmt(value: float | None) -> str:

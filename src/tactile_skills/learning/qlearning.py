@@ -16,6 +16,11 @@ optimal — see :class:`QLearningConfig`). Optionally Watkins's Q(λ) eligibilit
 traces for the door): replacing traces ``e(s_k, a_k) = 1``, every pair updated with ``α δ e``,
 traces decayed by ``γ λ`` after a greedy next action and cleared after an exploratory one.
 
+With ``history="learned"`` (beyond the seed) the states are the ``κ``-windows extended by the
+history the learner found to tell apart transitions that led to different nodes
+(:mod:`~tactile_skills.learning.history`); a state split that way starts from the values of the
+state it was split from.
+
 The environment is a protocol (:class:`Environment`): executing an edge on the robot, in the
 synthetic :class:`~tactile_skills.learning.graph_world.GraphWorld`, or in the graph itself
 (:class:`GraphEnvironment`, the seed's "the algorithm at the highest level … can continue
@@ -35,9 +40,9 @@ door) the plan is executed blindly and can fail (seed A.3 §3.1, §5).
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Literal, Protocol, cast
 
 import networkx as nx
 import numpy as np
@@ -46,9 +51,13 @@ from pydantic import Field
 from tactile_skills.config import Config
 from tactile_skills.errors import ConfigError
 from tactile_skills.learning.graph import EdgeKey, State, TaskGraph
+from tactile_skills.learning.history import HistoryModel, LearnedState
 
 #: A Q-learning state: the current node and the ``κ`` nodes before it, most recent first.
 History = tuple[int, ...]
+#: A state of either kind: a :data:`History`, or a
+#: :data:`~tactile_skills.learning.history.LearnedState` (``history="learned"``).
+QState = Hashable
 
 
 @dataclass(frozen=True)
@@ -116,6 +125,10 @@ class QLearningConfig(Config):
             long exploratory episode, below values bootstrapped from earlier ones, and the
             greedy policy can turn into a loop until they decay).
         kappa: previous nodes ``κ`` in a state (seed A.3 eq. (10); 1 for the locked door).
+        history: ``window`` for the seed's states of ``κ`` previous nodes (eq. (10));
+            ``learned`` extends them where the same state and action were seen to lead to
+            different nodes, by the shortest history that tells them apart
+            (:class:`~tactile_skills.learning.history.HistoryModel`; not in the seed).
         trace_decay: ``λ`` of Q(λ); None for one-step Q-learning. Not given in the seed.
         traces: ``watkins`` cuts the traces after an exploratory action (off-policy Q(λ));
             ``naive`` keeps decaying them (Sutton & Barto's naive Q(λ), the seed's reference
@@ -129,6 +142,7 @@ class QLearningConfig(Config):
     reward: float = Field(20.0, gt=0.0)
     reward_over_steps: bool = True
     kappa: int = Field(0, ge=0)
+    history: Literal["window", "learned"] = "window"
     trace_decay: float | None = Field(None, ge=0.0, le=1.0)
     traces: Literal["watkins", "naive"] = "watkins"
     max_steps: int = Field(300, ge=1)
@@ -156,7 +170,7 @@ class EpisodeRecord:
 
 
 class QLearner:
-    """Tabular Q-learning over ``κ``-histories (see the module docstring).
+    """Tabular Q-learning over ``κ``-histories, or over learned ones (see the module docstring).
 
     Args:
         config: the parameters (seed defaults).
@@ -166,21 +180,31 @@ class QLearner:
     def __init__(self, config: QLearningConfig | None = None, seed: int = 0) -> None:
         self.config = config or QLearningConfig()
         self.rng = np.random.default_rng(seed)
-        self.q: dict[History, dict[EdgeKey, float]] = {}
+        self.q: dict[QState, dict[EdgeKey, float]] = {}
         #: every transition ``(s, a, s')`` seen while learning
-        self.transitions: set[tuple[History, EdgeKey, History]] = set()
+        self.transitions: set[tuple[QState, EdgeKey, QState]] = set()
+        #: the learned history (``history="learned"``), else None
+        self.history = HistoryModel(self.config.kappa) if self.config.history == "learned" else None
 
-    def value(self, state: History, action: EdgeKey) -> float:
-        return self.q.get(state, {}).get(action, 0.0)
+    def _row(self, state: QState) -> dict[EdgeKey, float]:
+        """The Q row of ``state``; a learned state not yet updated has its parent's values."""
+        row = self.q.get(state)
+        if row is None and self.history is not None:
+            parent = HistoryModel.parent(cast(LearnedState, state))
+            return self._row(parent) if parent is not None else {}
+        return row or {}
 
-    def _values(self, state: History, actions: Sequence[EdgeKey]) -> list[float]:
-        row = self.q.get(state, {})
+    def value(self, state: QState, action: EdgeKey) -> float:
+        return self._row(state).get(action, 0.0)
+
+    def _values(self, state: QState, actions: Sequence[EdgeKey]) -> list[float]:
+        row = self._row(state)
         return [row.get(a, 0.0) for a in actions]
 
-    def best_value(self, state: History, actions: Sequence[EdgeKey]) -> float:
+    def best_value(self, state: QState, actions: Sequence[EdgeKey]) -> float:
         return max(self._values(state, actions), default=0.0)
 
-    def _choose(self, state: History, actions: Sequence[EdgeKey]) -> tuple[EdgeKey, bool]:
+    def _choose(self, state: QState, actions: Sequence[EdgeKey]) -> tuple[EdgeKey, bool]:
         """ε-greedy action (eq. (12)) and whether it is greedy."""
         values = self._values(state, actions)
         best = max(values)
@@ -191,29 +215,42 @@ class QLearner:
             i = greedy[int(self.rng.integers(len(greedy)))]
         return actions[i], values[i] == best
 
-    def _next(self, state: History, node: int) -> History:
-        return (node, *state)[: self.config.kappa + 1]
+    def window(self, state: QState) -> History:
+        """The nodes of a state's base window, most recent first."""
+        return cast(History, state) if self.history is None else cast(LearnedState, state)[0]
 
-    def _update(self, state: History, action: EdgeKey, delta: float, scale: float) -> None:
-        row = self.q.setdefault(state, {})
+    def _start(self, node: int) -> QState:
+        return (node,) if self.history is None else self.history.start(node)
+
+    def _next(self, state: QState, node: int, action: EdgeKey | None = None) -> QState:
+        """The state after reaching ``node`` (by ``action``, recorded as a learned history's
+        sample; None in a greedy rollout)."""
+        if self.history is None:
+            return (node, *cast(History, state))[: self.config.kappa + 1]
+        return self.history.move(node, action)
+
+    def _update(self, state: QState, action: EdgeKey, delta: float, scale: float) -> None:
+        row = self.q.get(state)
+        if row is None:
+            row = self.q[state] = dict(self._row(state))
         row[action] = row.get(action, 0.0) + self.config.alpha * delta * scale
 
     def episode(self, env: Environment) -> tuple[int, float, float, bool]:
         """One learning episode; returns ``(steps, path length m, duration s, reached goal)``."""
         cfg = self.config
         node = env.reset()
-        state: History = (node,)
+        state = self._start(node)
         actions = env.actions(node)
         if not actions:
             return 0, 0.0, 0.0, env.is_goal(node)
         action, _ = self._choose(state, actions)
-        traces: dict[tuple[History, EdgeKey], float] = {}
+        traces: dict[tuple[QState, EdgeKey], float] = {}
         length = duration = 0.0
         for k in range(1, cfg.max_steps + 1):
             out = env.step(action)
             length += out.length_m
             duration += out.duration_s
-            nxt = self._next(state, out.node)
+            nxt = self._next(state, out.node, action)
             self.transitions.add((state, action, nxt))
             done = env.is_goal(out.node)
             nxt_actions = [] if done else env.actions(out.node)
@@ -236,9 +273,16 @@ class QLearner:
                 else:
                     traces.clear()
             if done or not nxt_actions:
+                self._refine()
                 return k, length, duration, done
             state, action = nxt, nxt_action
+        self._refine()
         return cfg.max_steps, length, duration, False
+
+    def _refine(self) -> None:
+        """After an episode: let the learned history tell mixed transitions apart."""
+        if self.history is not None:
+            self.history.refine()
 
     def greedy_plan(self, env: Environment) -> tuple[list[EdgeKey], list[int]] | None:
         """The greedy policy's edges and visited nodes from the start to the goal.
@@ -248,7 +292,7 @@ class QLearner:
         whenever the edges happen to be listed in the right order.
         """
         node = env.reset()
-        state: History = (node,)
+        state = self._start(node)
         plan: list[EdgeKey] = []
         nodes = [node]
         for _ in range(self.config.max_steps):
@@ -286,20 +330,19 @@ class QLearner:
         the poses of its history (eq. (10)); edges carry the place graph's edges.
         """
         out = TaskGraph()
-        ids: dict[History, int] = {}
+        ids: dict[QState, int] = {}
 
-        def node_of(h: History) -> int:
+        def node_of(h: QState) -> int:
             if h not in ids:
-                states = [graph.state(n) for n in h]
+                states = [graph.state(n) for n in self.window(h)]
                 ids[h] = out.add_node(State(np.vstack([s.p[:1] for s in states]),
                                             np.vstack([s.q[:1] for s in states])))
             return ids[h]
 
-        for s, a, s2 in sorted(self.transitions):
+        for s, a, s2 in sorted(self.transitions, key=repr):
             out.add_edge(node_of(s), node_of(s2), graph.edge(a))
-        start = (int(graph.start),) if graph.start is not None else None
-        out.start = ids.get(start) if start is not None else None
-        goals = [i for h, i in ids.items() if h[0] == graph.goal]
+        out.start = ids.get(self._start(int(graph.start))) if graph.start is not None else None
+        goals = [i for h, i in ids.items() if self.window(h)[0] == graph.goal]
         out.goal = goals[0] if len(goals) == 1 else None
         return out
 

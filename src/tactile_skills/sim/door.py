@@ -30,18 +30,17 @@ keeper catches the latch tongue for every handle angle above ``latch_release_deg
 horizontal (pressing the handle down releases the latch, lifting it does not); the hook keeper
 catches the hook tongue while ψ is below about half of ``hook_unlocked_deg``.
 
-Throwing the hook: a push-push cam, as in a retractable ballpoint pen (seed A.3 §4.1): every
-full lift of the handle (to within ``toggle_margin_deg`` of its upper stop, after it was back
-below half of ``handle_up_deg``) toggles the hook between locked and unlocked. The cam re-arms
-half-way down rather than at horizontal, where the handle rests between moves (the start of a
-lift): at horizontal it re-armed or not with the handle's sub-degree play, so the same lift
-toggled the hook in one run and not in another. The cam is the mechanism
-:class:`DoorMechanism`: it switches the set point of a spring (``hook_stiffness``, damped)
-that drives the hook, which then moves by the physics. So a locked door opens with *up (throw
-the hook), down (release the latch), pull*, an unlocked one with *down, pull*; lifting the
-handle of an unlocked door locks it, and pulling with the handle down stays put while the door
-is locked (seed A.3 Fig. 8: "applying action 1 remains in the same position B"). Whether a
-door is locked is therefore history, not the handle's pose: the task needs states with κ = 1.
+Throwing the hook (seed A.3 §4.2, Fig. 8a: "it was first necessary to turn the hook up to
+unlock it before proceeding with the ordinary door-opening procedure"): a full lift of the
+handle (to within ``throw_margin_deg`` of its upper stop, position D) turns the hook up, where a
+detent holds it for the rest of the episode whatever the handle does next. The detent is the
+mechanism :class:`DoorMechanism`: it switches, once, the set point of a spring
+(``hook_stiffness``, damped) that drives the hook, which then moves by the physics. So a locked
+door opens with *up (D, throw the hook), down (A, then B: release the latch), pull (C)*, an
+unlocked one with *down, pull*; pulling with the handle down stays put while the door is locked
+(seed A.3 §4.2: "the system applying action 1 remains in the same position B"). Whether the door
+is locked is hidden in the pose at A and B, but it changes only one way, at D, so a learner whose
+state holds the previous pose (eq. (10), κ = 1) sees a failed pull as the state (B, B).
 
 ``locked`` sets the hook's initial angle (through the joint's ``ref``, so the simulator's reset
 state is that lock state); :meth:`DoorMechanism.set_lock` changes it after a reset.
@@ -102,8 +101,8 @@ class Door(Fixture):
     handle_friction: NonNegativeFloat = Field(0.6, le=5.0, description="dry friction of the handle (N·m)")
     hook_unlocked_deg: PositiveFloat = Field(26.0, ge=20.0, le=50.0, description="hook angle when unlocked (deg)")
     hook_stiffness: PositiveFloat = Field(0.5, le=10.0, description="spring driving the hook (N·m/rad)")
-    toggle_margin_deg: PositiveFloat = Field(4.0, ge=1.0, le=15.0, validate_default=True,
-                                             description="lift to this close to the upper stop throws the hook (deg)")
+    throw_margin_deg: PositiveFloat = Field(4.0, ge=1.0, le=15.0, validate_default=True,
+                                            description="lift to this close to the upper stop throws the hook (deg)")
     locked: bool = Field(True, description="the hook's initial state")
 
     @model_validator(mode="after")
@@ -116,9 +115,9 @@ class Door(Fixture):
                              f"no room on a {self.width} m leaf")
         if self.hinge_preload > 0.0 and self.hinge_stiffness == 0.0:
             raise ValueError("hinge_preload needs a hinge_stiffness > 0 (the preload is the closer spring's)")
-        if self.toggle_margin_deg >= self.handle_up_deg / 2:
-            raise ValueError(f"toggle_margin_deg {self.toggle_margin_deg} must be below half of handle_up_deg "
-                             f"{self.handle_up_deg}: the cam needs a full lift")
+        if self.throw_margin_deg >= self.handle_up_deg / 2:
+            raise ValueError(f"throw_margin_deg {self.throw_margin_deg} must be below half of handle_up_deg "
+                             f"{self.handle_up_deg}: the hook is thrown by a full lift")
         return self
 
     # -- geometry (part of the task definition: what the robot's task designer knows) ----
@@ -237,7 +236,7 @@ _KEEPER_BOTTOM_LATCH = 0.045
 #: The hook tongue starts this far from the pivot (m), clear of the handle's hub.
 _HOOK_START = 0.004
 _HOOK_OVERTRAVEL_DEG = 4.0
-#: Damping of the hook (N·m·s/rad): the cam's spring throws it in about 0.1 s.
+#: Damping of the hook (N·m·s/rad): the detent's spring throws it in about 0.1 s.
 _HOOK_DAMPING = 0.01
 #: Gap between the hinge axis and the leaf (m).
 _HINGE_GAP = 0.005
@@ -261,12 +260,12 @@ def _limit(joint: mujoco.MjsJoint, lo: float, hi: float, stiffness: float, dampi
 
 
 class DoorMechanism:
-    """The runtime of a :class:`Door`: the hook's push-push cam and the ground truth for grading.
+    """The runtime of a :class:`Door`: the hook's detent and the ground truth for grading.
 
-    A :class:`~tactile_skills.sim.mujoco_robot.Mechanism`; the robot never sees it. The cam
-    state is the hook's set point (:attr:`lock_set`) and whether the handle has come back below
-    half of its lift since the last throw (:attr:`armed`); it is not part of MuJoCo's state, so after
-    a reset or a restored snapshot :meth:`set_lock` puts it (and the hook) right.
+    A :class:`~tactile_skills.sim.mujoco_robot.Mechanism`; the robot never sees it. The detent's
+    state is the hook's set point (:attr:`lock_set`): True until a full lift of the handle, False
+    from then on. It is not part of MuJoCo's state, so after a reset or a restored snapshot
+    :meth:`set_lock` puts it (and the hook) right.
     """
 
     def __init__(self, door: Door, model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -281,31 +280,22 @@ class DoorMechanism:
         self._hook = int(hook.qposadr[0])
         self._hook_dof = int(hook.dofadr[0])
         self._unlocked = math.radians(door.hook_unlocked_deg)
-        self._trip = math.radians(door.handle_up_deg - door.toggle_margin_deg)
-        self._rearm = math.radians(door.handle_up_deg / 2.0)
+        self._throw = math.radians(door.handle_up_deg - door.throw_margin_deg)
         self.grip_site = model.site(f"{n}_grip").id
         self.lock_set = door.locked
-        self.armed = True
 
     def before_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        phi = float(data.qpos[self._handle])
-        if phi <= self._rearm:
-            self.armed = True
-        elif self.armed and phi >= self._trip:
-            self.lock_set, self.armed = not self.lock_set, False
+        if self.lock_set and float(data.qpos[self._handle]) >= self._throw:
+            self.lock_set = False
         target = 0.0 if self.lock_set else self._unlocked
         data.qfrc_applied[self._hook_dof] = -self.door.hook_stiffness * (float(data.qpos[self._hook]) - target)
 
     def after_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Nothing to do after the step."""
 
-    def cam_state(self) -> tuple[bool, bool]:
-        """``(lock_set, armed)``: everything about the door that the robot's pose does not tell."""
-        return self.lock_set, self.armed
-
-    def set_lock(self, lock_set: bool, armed: bool = True) -> None:
-        """Set the cam and put the hook where it belongs (after a reset or restore, before a run)."""
-        self.lock_set, self.armed = lock_set, armed
+    def set_lock(self, lock_set: bool) -> None:
+        """Set the detent and put the hook where it belongs (after a reset or restore, before a run)."""
+        self.lock_set = lock_set
         self.data.qpos[self._hook] = 0.0 if lock_set else self._unlocked
         self.data.qvel[self._hook_dof] = 0.0
         mujoco.mj_forward(self.model, self.data)

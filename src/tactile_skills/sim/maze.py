@@ -5,8 +5,9 @@ Fixture type ``maze``::
     - {type: maze, name: maze, layout: seed_maze_locked, cell_size: 0.05, pos: [0.48, 0.0, 0.09]}
 
 ``layout`` is a :class:`~tactile_skills.sim.maze_layout.MazeLayout` file: a path, or the name of
-a packaged maze (``seed_maze``, ``seed_maze_locked``). The fixture frame is the centre of the
-floor plate's underside (like ``box`` and ``table``, ``pos`` z is the height it stands on); the
+a packaged maze (``seed_maze``, ``seed_maze_locked``, ``locked_long_dead_end``: the key at the
+end of a long dead end on the other branch from the gate, beyond any small κ). The fixture frame
+is the centre of the floor plate's underside (like ``box`` and ``table``, ``pos`` z is the height it stands on); the
 grid lies on the plate's top face, centred, with its rows along ``O``'s x axis (so
 ``euler_deg`` must be zero: the layout's cells are axis-aligned with the base frame).
 
