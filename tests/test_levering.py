@@ -71,16 +71,32 @@ def test_each_search_phase_ends_on_its_contact(initial_run: tuple[LeverResult, R
     result, rec, _ = initial_run
     cfg = LeverConfig()
     order = list(dict.fromkeys(rec.phases.tolist()))
-    assert order[:5] == ["approach", "descend", "part_search", "fulcrum_search", "lever"]
+    assert order[:6] == ["approach", "descend", "part_search", "fulcrum_search", "release", "lever"]
     d = phase_end(rec, "descend")
     assert rec.signal("skill.F_z")[d + 1] > cfg.f_max
     assert rec.signal("skill.F_z")[d - 200] < cfg.f_max  # no contact 0.2 s before
     assert rec.signal("state.p")[np.flatnonzero(rec.phases == "descend")[0], 2] - rec.signal("state.p")[d, 2] \
         >= cfg.d_z_min
-    p = phase_end(rec, "part_search")
-    assert rec.signal("skill.F_x")[p + 1] > cfg.f_max >= rec.signal("skill.F_x")[p - 50]
-    f = phase_end(rec, "fulcrum_search")
-    assert rec.signal("skill.M_x")[f + 1] < -cfg.m_max < rec.signal("skill.M_x")[f - 100]
+    # The slide ends on F_x relative to its drag: the mean over 0.15 s once the tip has moved.
+    slide = np.flatnonzero(rec.phases == "part_search")
+    p = int(slide[-1])
+    f_x = rec.signal("skill.F_x")
+    x_obj = matrix_from_quat(initial_run[2].fixture.quat)[:, 0]
+    x_tip = rec.signal("state.p")[slide] @ x_obj
+    start = slide[0] + round(cfg.slide_settle * 1000)
+    armed = int(slide[np.flatnonzero((np.arange(slide.size) >= start - slide[0])
+                                     & (x_tip - x_tip[start - slide[0]] > cfg.slide_arm))[0]])
+    drag = min(f_x[armed:armed + round(cfg.slide_baseline * 1000)].mean(), cfg.f_max)
+    assert f_x[p + 1] - drag > cfg.f_max >= f_x[p - 50] - drag
+    # The turn ends on the torque relative to its mean over the first degree, or on the tip's rise.
+    turn = np.flatnonzero(rec.phases == "fulcrum_search")
+    f = int(turn[-1])
+    m_x = rec.signal("skill.M_x")
+    baseline = m_x[turn[0]:turn[0] + round(cfg.fulcrum_tare_deg / cfg.rotate_speed_deg * 1000)].mean()
+    rise = (rec.signal("state.p")[f + 1] - rec.signal("state.p")[turn[0]]) @ matrix_from_quat(
+        initial_run[2].fixture.quat)[:, 2]
+    assert m_x[f + 1] - baseline < -cfg.m_max or rise > cfg.fulcrum_rise
+    assert m_x[f - 100] - baseline > -cfg.m_max  # not in contact 0.1 s before
     assert result.researches == 0 and result.poses is not None
     tilt = math.degrees(math.acos(-matrix_from_quat(result.poses.contact.quat)[2, 2]))
     assert 5.0 < tilt < cfg.fulcrum_angle_max_deg  # the blade leans on the wall's edge
@@ -138,8 +154,11 @@ def test_without_a_part_the_search_gives_up_at_its_limit() -> None:
     result, rec, device = lever(fx, offset_obj=(0.0, 0.1, -floor), config=cfg)
     assert not result.success and result.reason == "part_not_found"
     x_obj = matrix_from_quat(fx.quat)[:, 0]
-    travel = np.ptp(rec.signal("state.p")[rec.phases == "part_search"] @ x_obj)
-    assert cfg.search_distance - 0.001 < travel < cfg.search_distance + 0.001
+    # The reference slides the whole search distance; the tip follows it less the deadband of the
+    # joints' stiction (a few mm at 1000 N/m on the franka profile).
+    travel = np.ptp(rec.signal("reference.p_d")[rec.phases == "part_search"] @ x_obj)
+    assert cfg.search_distance - 0.0005 < travel < cfg.search_distance + 0.0005
+    assert np.ptp(rec.signal("state.p")[rec.phases == "part_search"] @ x_obj) > 0.001
     assert not any(device.released())
 
 

@@ -161,12 +161,23 @@ class LeverConfig(Config):
             kept on it (N) by the velocity-resolved force control of eq. (27) along z with the
             gain ``k_fz`` (m/(N·s)).
         slide_settle: time the z force control gets on the floor before the slide starts (s).
+        slide_arm, slide_baseline: ``F_x`` is read relative to the slide's drag, its mean over
+            ``slide_baseline`` (s) after the tip has moved ``slide_arm`` (m); see
+            :meth:`Levering._slide_to_part`.
+        slide_depth: the slide's reference stays between the one that holds the tip on the floor
+            without pressing and this far below it (m): at most ``K · slide_depth`` on the floor.
+        release_settle: after the fulcrum is found the reference is put back on the tip (the
+            press on the floor ends) and held this long before levering (s), so the tip's
+            release from stiction is over before eq. (29) watches the torque.
         search_distance: +x travel without contact that ends the part search (m).
         rotate_speed_deg: turning speed of the fulcrum search (deg/s).
         fulcrum_angle_max_deg: turn without fulcrum contact that ends the search (deg).
         m_max: ``M_max``, the fulcrum-contact torque and the drop of eq. (29) (N·m).
         fulcrum_tare_deg: the fulcrum torque is read relative to its mean over the first
             ``fulcrum_tare_deg`` of the turn (deg), when the blade does not yet lean on the wall.
+        fulcrum_rise: the turn also stops when the measured tip has risen this far (m): the
+            blade then already pivots on the fulcrum, and a turn that went on would lift the
+            tip out from under the part before levering began.
     Levering (§2.3):
         amplitude_deg: ``A`` (deg), 10 in the seed.
         cycle_time: ``t_c`` (s), 3 in the seed.
@@ -210,6 +221,10 @@ class LeverConfig(Config):
     slide_force: PositiveFloat = Field(1.0, le=20.0)
     k_fz: PositiveFloat = Field(0.005, le=0.1)
     slide_settle: PositiveFloat = Field(0.4, le=5.0)
+    slide_depth: PositiveFloat = Field(0.002, le=0.02)
+    slide_arm: PositiveFloat = Field(0.0003, le=0.005)
+    slide_baseline: PositiveFloat = Field(0.15, le=5.0)
+    release_settle: PositiveFloat = Field(0.3, le=5.0)
     touch_off: bool = True
     touch_inset: PositiveFloat = Field(0.005, le=0.05)
     touch_max_correction: PositiveFloat = Field(0.004, le=0.02)
@@ -218,6 +233,7 @@ class LeverConfig(Config):
     fulcrum_angle_max_deg: PositiveFloat = Field(35.0, le=80.0)
     m_max: PositiveFloat = Field(0.25, le=10.0)
     fulcrum_tare_deg: PositiveFloat = Field(1.0, le=10.0)
+    fulcrum_rise: PositiveFloat = Field(0.001, le=0.01)
     amplitude_deg: PositiveFloat = Field(10.0, le=45.0)
     cycle_time: PositiveFloat = Field(3.0, le=60.0)
     offset_gain: float = Field(0.1, ge=0.0, le=2.0)
@@ -411,6 +427,7 @@ class Levering:
         self._q_c = np.zeros(4)
         self._axis_O = np.zeros(3)
         self._researches = 0
+        self._hold = np.zeros(3)
         self._peak_m_x = 0.0
         self._t0 = 0.0
         self._t_action = math.inf
@@ -576,11 +593,17 @@ class Levering:
         if not touched:
             return state, "part_not_found"
         self._phase(ref, state, "fulcrum_search")
-        ref.p_d[:] = state.p  # turn about the tip where it touched, without pushing it under the part
+        # Turn about the tip where it touched, without pushing it under the part: the reference
+        # goes back onto the tip along x and y, and keeps pressing the floor as the slide left it.
+        press = float(self._R_obj[:, 2] @ (ref.p_d - state.p - self._hold))
+        self._on_tip(ref, state)
+        ref.p_d += press * self._R_obj[:, 2]
         state, leaning = yield from self._turn_until_fulcrum(ref, state, cfg.rotate_speed_deg,
                                                              cfg.fulcrum_angle_max_deg)
         if not leaning:
             return state, "fulcrum_not_found"
+        self._on_tip(ref, state)  # the press on the floor ends (levering lifts the tip); the arm settles
+        state = yield from hold(ref, state, cfg.release_settle, phase="release")
         return state, LeverPoses(start, floor, self.frame.pose_of(state.p, state.quat))
 
     def _descend(self, ref: Reference, state: RobotState, start_obj: FloatArray,
@@ -594,6 +617,7 @@ class Levering:
         state = yield from move_to(ref, state, p_start, self._q_down, speed=0.1, phase=phase)
         state, _ = yield from settle_on(ref, state, p_start, cfg.position_tolerance, cfg.settle_time)
         state, _ = yield from tare(ref, state, cfg.tare_time, into=self.frame.tare, phase=None)
+        np.subtract(ref.p_d, state.p, out=self._hold)
         self._t_action = min(self._t_action, state.t)
         self._phase(ref, state, "descend")
         p_top = state.p.copy()  # where the tip is, not where it was sent: the arm sags
@@ -601,6 +625,13 @@ class Levering:
                                            self._floor_contact, cfg.approach_height + 0.01)
         travel = float(self._R_obj[:, 2] @ (p_top - state.p))
         return state, travel, float(self.frame.local(state.p)[2]) if hit else None
+
+    def _on_tip(self, ref: Reference, state: RobotState) -> None:
+        """Put the reference where it holds the tip still where it is: the tip plus the offset
+        by which the reference led the tip when it was held still in free air before the
+        descent (the arm's model gravity and stiction; ~2 mm on the ``franka`` profile). A
+        reference put on the tip itself would let the arm spring away by that much."""
+        np.add(state.p, self._hold, out=ref.p_d)
 
     def _narrow(self, bounds: list[float], x: float, on_wall: bool) -> None:
         """Directed re-search along x: a descent that stopped short at ``x`` landed on the wall's
@@ -619,25 +650,48 @@ class Levering:
         return bool(self.signals[1] > self.config.f_max)
 
     def _slide_to_part(self, ref: Reference, state: RobotState) -> SkillRun[tuple[RobotState, bool]]:
-        """Slide the tip along the floor toward +x until ``F_x > F_max`` (the part's edge).
+        """Slide the tip along the floor toward +x until ``F_x − F̄_x > F_max`` (the part's edge).
+
+        ``F̄_x`` is the drag of the slide: the joints' friction after the torque sensors reads
+        as an external force (~3 N on the ``franka`` profile, more at breakaway), so ``F_x`` is
+        watched only once the measured tip has moved ``slide_arm`` (m), against its mean over
+        the next ``slide_baseline`` (s, capped at ``F_max``). A tip that never moves is against
+        something from the start: contact when ``F_x > 2 F_max``.
 
         The tip is kept on the floor by force, not by position: eq. (27) applied along z,
-        ``ż = k_Fz (F_z − F_slide)``. A position reference a fixed clearance above the floor
-        point fails on a real arm: after the impact of the descent, joint stiction holds the
-        tip up to ~2 mm off its reference, and the tip then meets the part's edge face, or
-        its top, instead of the edge from below. Returns ``(state, touched)``.
+        ``ż = k_Fz (F_z − F_slide)``, with the reference held between the floor height where the
+        descent stopped and ``slide_depth`` below it. A position reference a fixed clearance
+        above the floor point fails on a real arm: after the impact of the descent, joint
+        stiction holds the tip up to ~2 mm off its reference, and the tip then meets the part's
+        edge face, or its top, instead of the edge from below. The bounds keep a tared ``F_z``
+        that is off by a newton or two (the configuration has changed since the tare, and the
+        joints hold an unknown stiction torque) from lifting the tip or driving it down.
+        Returns ``(state, touched)``.
         """
         cfg = self.config
         z_axis, x_axis = self._R_obj[:, 2], self._R_obj[:, 0]
-        ref.p_d[:] = state.p  # release the impact; the force control presses the tip back down
+        self._on_tip(ref, state)  # release the impact; the force control presses the tip back down
+        z_floor = float(z_axis @ ref.p_d)  # the reference that holds the tip on the floor without pressing
         ref.twist_d[:] = 0.0
         step = cfg.search_speed * self.dt
         t_slide = state.t + cfg.slide_settle
+        x_start = float(x_axis @ state.p)
+        t_base = math.inf  # set when the tip has moved
         travelled = 0.0
+        drag_sum, drag_n, drag = 0.0, 0, 0.0
         sig = self.signals
         while True:
             if state.t >= t_slide:
-                if sig[0] > cfg.f_max:
+                f_x = float(sig[0])
+                if t_base == math.inf and float(x_axis @ state.p) - x_start > cfg.slide_arm:
+                    t_base = state.t + cfg.slide_baseline
+                if t_base - cfg.slide_baseline <= state.t < t_base:
+                    drag_sum += f_x
+                    drag_n += 1
+                    drag = min(drag_sum / drag_n, cfg.f_max)
+                stopped = (f_x - drag > cfg.f_max) if state.t >= t_base else (
+                    t_base == math.inf and f_x > 2.0 * cfg.f_max)
+                if stopped:
                     ref.twist_d[:] = 0.0
                     return state, True
                 if travelled >= cfg.search_distance:
@@ -646,7 +700,10 @@ class Levering:
                 ref.p_d += step * x_axis
                 travelled += step
                 np.multiply(x_axis, cfg.search_speed, out=ref.twist_d[:3])
-            ref.p_d += (cfg.k_fz * (float(sig[1]) - cfg.slide_force) * self.dt) * z_axis
+            z_ref = float(z_axis @ ref.p_d)
+            dz = cfg.k_fz * (float(sig[1]) - cfg.slide_force) * self.dt
+            dz = min(max(dz, z_floor - cfg.slide_depth - z_ref), z_floor - z_ref)
+            ref.p_d += dz * z_axis
             state = yield ref
 
     def _turn_until_fulcrum(self, ref: Reference, state: RobotState, speed_deg: float,
@@ -666,10 +723,15 @@ class Levering:
         self._set_axis(q0)
         ref.twist_d[3:] = self._axis_O * rate
         t0 = state.t
+        z_axis = self._R_obj[:, 2]
+        z0 = float(z_axis @ state.p)
         base_sum, base_n = 0.0, 0
         while True:
             beta = rate * (state.t - t0)
             m_x = float(self.signals[2])
+            if float(z_axis @ state.p) - z0 > cfg.fulcrum_rise:
+                ref.twist_d[:] = 0.0
+                return state, True
             if beta <= beta_tare or base_n == 0:
                 base_sum += m_x
                 base_n += 1
