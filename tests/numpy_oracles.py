@@ -279,7 +279,8 @@ def pre_contact_shaping(x_c_err_z: float, x_min: float, delta_pc: float) -> floa
 
 
 def contact_shaping(alignment: float, s_min: float, delta_c: float) -> float:
-    """``ρ_c`` of A.2 eq. (14); ``alignment = f_dᵀ (x − x_c)`` (N·m), see the module docstring."""
+    """``ρ_c`` of A.2 eq. (14) of the alignment error (N·m): the seed prints ``f_dᵀ (x_c − x)``,
+    UFIC passes ``f_dᵀ (x − x_d)`` (``tactile_skills.control.shaping``)."""
     return cosine_step((alignment - s_min) / delta_c)
 
 
@@ -533,16 +534,39 @@ class NumpyUFIC:
             along = float(np.dot(f_d_base[:3], self.impedance.pose_error[:3])) / norm if norm > 0 else 0.0
             return deviation_shaping(along, cfg.delta_frc), 1.0, 1.0
         rho_pc = pre_contact_shaping(ref.p_contact[2] - state.p[2], cfg.x_min, cfg.delta_pc)
-        alignment = -float(np.dot(f_d_base[:3], self.impedance.pose_error[:3]))
+        alignment = -float(np.dot(f_d_base[:3], self.impedance.pose_error[:3]))  # f_dᵀ (x − x_d), not eq. (14)'s
         rho_c = contact_shaping(alignment, cfg.s_min, cfg.delta_c)
         return self.rho_imp * rho_pc * rho_c, rho_pc, rho_c
+
+    def _impedance_wrench(self, state: RobotState, ref: Reference, k: FloatArray, out: FloatArray) -> FloatArray:
+        """``K_C x̃ + D_C (ẋ_d − ẋ) + Λ ẍ_d`` with ``K_C = k`` and the floored damping
+        ``d_i = 2 ξ_i max(√ρ_imp, c_D) √(K_max,i Λ_ii)`` (``K_max = ref.stiffness``), into ``out``;
+        refreshes the impedance's ``pose_error``, ``velocity_error``, ``damping``, ``damping_wrench``."""
+        imp = self.impedance
+        e = imp.pose_error
+        np.subtract(ref.p_d, state.p, out=e[:3])
+        rotation_error_into(e[3:], ref.quat_d, state.quat, imp._scratch)
+        np.subtract(ref.twist_d, state.twist, out=imp.velocity_error)
+        scale = max(math.sqrt(max(self.rho_imp, 0.0)), self.config.damping_floor)
+        d = imp.damping
+        np.multiply(ref.stiffness, state.Lambda.diagonal(), out=d)
+        np.sqrt(d, out=d)
+        d *= ref.damping_ratio
+        d *= 2.0
+        d *= scale
+        np.multiply(k, e, out=out)
+        np.multiply(d, imp.velocity_error, out=imp.damping_wrench)
+        out += imp.damping_wrench
+        np.dot(state.Lambda, ref.accel_d, out=imp._tmp6)
+        out += imp._tmp6
+        return out
 
     def torque(self, state: RobotState, ref: Reference) -> FloatArray:
         eff = self._effective_reference(state, ref)
         imp = self.impedance
         k = self._stiffness
         np.multiply(eff.stiffness, self.rho_imp, out=k)
-        w = imp.impedance_wrench(state, eff, k, self._wrench)
+        w = self._impedance_wrench(state, eff, k, self._wrench)
         if self.shaping is not None:
             s = self.shaping
             if s.config.form == "metric":

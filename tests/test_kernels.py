@@ -320,12 +320,13 @@ def random_ufic_config(rng: np.random.Generator) -> UFICConfig:
     tank = EnergyTankConfig(initial=float(rng.uniform(0.2, 5.0)), minimum=0.1, maximum=5.0) if pick(0.5) else None
     return UFICConfig(force=force, impedance_shaping=shaping, force_shaping=forms, tank=tank, reanchor=pick(0.6),
                       reanchor_orientation=pick(0.6), anchor_threshold=float(rng.choice([0.05, 0.5, 0.99])),
-                      task_frame=str(rng.choice(["tcp", "reference"])))
+                      task_frame=str(rng.choice(["tcp", "reference"])),
+                      damping_floor=float(rng.choice([1.0, 0.0, rng.uniform(0.0, 1.0)])))
 
 
 def ufic_outputs(c) -> dict[str, np.ndarray]:
     out = {"signals": c.signals, "rho": np.array([c.rho_imp, c.rho_frc])}
-    for name in ("pose_error", "velocity_error", "damping_wrench"):
+    for name in ("pose_error", "velocity_error", "damping", "damping_wrench"):
         out[name] = getattr(c.impedance, name)
     if c.pid is not None:
         out["pid"] = np.r_[c.pid.integral, c.pid.error, c.pid.output]

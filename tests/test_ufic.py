@@ -7,6 +7,7 @@ import pytest
 
 from conftest import BOX_TOP, make_robot
 from tactile_skills import loop
+from tactile_skills.config import validate
 from tactile_skills.control.energy_tank import EnergyTankConfig
 from tactile_skills.control.force import ForcePID, ForcePIDConfig
 from tactile_skills.control.reference import Reference
@@ -73,6 +74,25 @@ def test_tank_energy_is_logged_and_bounded_during_a_press() -> None:
     assert energy.min() >= 0.1 - 1e-9
     assert energy.max() <= 1.0 + 1e-9
     assert np.ptp(energy) > 1e-3  # the tank really works during the press
+
+
+def test_rho_imp_starts_stiff_unless_rho0_says_otherwise() -> None:
+    """ρ_imp(0) = 1 (the seed's experiments start stiff), not the ρ_imp(0) = 0 printed with
+    A.1 eq. (20) / A.2 eq. (7); ``rho0 = 0`` runs the printed value (control/ufic.py)."""
+    state = RobotState()
+    for cfg, rho0 in ((UFICConfig(), 1.0), (UFICConfig(impedance_shaping=ImpedanceShapingConfig()), 1.0),
+                      (UFICConfig(impedance_shaping=ImpedanceShapingConfig(rho0=0.0)), 0.0)):
+        controller = UnifiedForceImpedance(cfg)
+        assert controller.rho_imp == rho0
+        controller.rho_imp = 0.5
+        controller.reset(state)
+        assert controller.rho_imp == rho0
+
+
+def test_damping_floor_must_lie_in_the_unit_interval() -> None:
+    for bad in (-0.1, 1.5):
+        with pytest.raises(ConfigError, match="damping_floor"):
+            validate(UFICConfig, {"damping_floor": bad}, "ufic")
 
 
 def test_unknown_seed_controller() -> None:

@@ -153,6 +153,34 @@ def impedance_wrench(w: FloatArray, e: FloatArray, ev: FloatArray, d: FloatArray
 
 
 @helper
+def ufic_impedance_wrench(w: FloatArray, e: FloatArray, ev: FloatArray, d: FloatArray, dw: FloatArray,
+                          p: FloatArray, quat: FloatArray, twist: FloatArray, Lambda: FloatArray,
+                          p_d: FloatArray, quat_d: FloatArray, twist_d: FloatArray, accel_d: FloatArray,
+                          k: FloatArray, k_max: FloatArray, xi: FloatArray, rho_imp: float,
+                          damping_floor: float) -> None:
+    """UFIC's ``w = K_C x̃ + D_C (ẋ_d − ẋ) + Λ ẍ_d`` (seed A.2 eq. (3)) with the shaped stiffness
+    ``k = K_C = ρ_imp K_max`` and the damping of :mod:`~tactile_skills.control.ufic`::
+
+        D_C = diag(d),   d_i = 2 ξ_i max(√ρ_imp, c_D) √(K_max,i Λ_ii)
+
+    (``c_D = damping_floor``; 1 is the seed's fixed ``D_C``, A.2 eq. (17)). Fills ``e``, ``ev``,
+    ``d`` and ``dw`` as :func:`impedance_wrench` does; ``ρ_imp`` below 0 counts as 0.
+    """
+    scale = py_max(math.sqrt(py_max(rho_imp, 0.0)), damping_floor)
+    for i in range(3):
+        e[i] = p_d[i] - p[i]
+    rotation_error(e[3:], quat_d, quat)
+    for i in range(6):
+        ev[i] = twist_d[i] - twist[i]
+        d[i] = math.sqrt(k_max[i] * Lambda[i, i]) * xi[i] * 2.0 * scale
+        dw[i] = d[i] * ev[i]
+        inertial = 0.0
+        for j in range(6):
+            inertial += Lambda[i, j] * accel_d[j]
+        w[i] = k[i] * e[i] + dw[i] + inertial
+
+
+@helper
 def joint_torque(tau: FloatArray, tau0: FloatArray, a: FloatArray, jbar_tau0: FloatArray, w: FloatArray,
                  q: FloatArray, dq: FloatArray, J: FloatArray, M_inv_JT: FloatArray, Lambda: FloatArray,
                  coriolis: FloatArray, q_null: FloatArray, k_null: float, nullspace: bool) -> None:
@@ -201,7 +229,8 @@ def pre_contact_shaping(x_c_err_z: float, x_min: float, delta_pc: float) -> floa
 
 @helper
 def contact_shaping(alignment: float, s_min: float, delta_c: float) -> float:
-    """``ρ_c`` of seed A.2 eq. (14); ``alignment = f_dᵀ (x − x_d)`` (N·m)."""
+    """``ρ_c`` of seed A.2 eq. (14) of the alignment error (N·m): the seed's ``f_dᵀ (x_c − x)``;
+    :func:`ufic_kernel` passes ``f_dᵀ (x − x_d)`` (:mod:`~tactile_skills.control.shaping`)."""
     return cosine_step((alignment - s_min) / delta_c)
 
 
@@ -516,7 +545,7 @@ def ufic_kernel() -> Callable[..., None]:
     DT, HAS_PID, HAS_SHAPING, HAS_TANK = u_["dt"], u_["has_pid"], u_["has_shaping"], u_["has_tank"]
     REANCHOR, REANCHOR_Q, THRESHOLD = u_["reanchor"], u_["reanchor_orientation"], u_["anchor_threshold"]
     FRAME_REF, FORM, X_MIN, DELTA_PC = u_["task_frame_reference"], u_["force_form"], u_["x_min"], u_["delta_pc"]
-    S_MIN, DELTA_C, DELTA_FRC = u_["s_min"], u_["delta_c"], u_["delta_frc"]
+    S_MIN, DELTA_C, DELTA_FRC, DAMPING_FLOOR = u_["s_min"], u_["delta_c"], u_["delta_frc"], u_["damping_floor"]
     RHO_IMP, RHO_FRC, ERR_NORM, ANCHORED = u_["rho_imp"], u_["rho_frc"], u_["error_norm"], u_["anchored"]
     ANCHOR_P, ANCHOR_Q, K, W = u_["anchor_p"], u_["anchor_q"], u_["stiffness"], u_["wrench"]
     F_EXT_TASK, F_TASK, F_FRC, R9, SIG = u_["f_ext_task"], u_["f_task"], u_["f_frc"], u_["R"], u_["signals"]
@@ -559,14 +588,15 @@ def ufic_kernel() -> Callable[..., None]:
                     eff[P_C + i] += u[ANCHOR_P + i]
                 eff[QUAT_D], eff[QUAT_D + 1], eff[QUAT_D + 2], eff[QUAT_D + 3] = quat_mul(
                     u[ANCHOR_Q:ANCHOR_Q + 4], r[QUAT_D:QUAT_D + 4])
-        # τ_imp's wrench at K_C = ρ_imp K_max, then ρ_imp's dynamics on this tick's S.
+        # τ_imp's wrench at K_C = ρ_imp K_max with the floored D_C, then ρ_imp's dynamics on this tick's S.
         k, w, e = u[K:K + 6], u[W:W + 6], o[E:E + 6]
         ev, dw = o[EV:EV + 6], o[DW:DW + 6]
         for i in range(6):
             k[i] = eff[STIFFNESS + i] * u[RHO_IMP]
-        impedance_wrench(w, e, ev, o[D:D + 6], dw, p, quat, twist, Lam,
-                         eff[P_D:P_D + 3], eff[QUAT_D:QUAT_D + 4], eff[TWIST_D:TWIST_D + 6],
-                         eff[ACCEL_D:ACCEL_D + 6], k, eff[XI:XI + 6])
+        ufic_impedance_wrench(w, e, ev, o[D:D + 6], dw, p, quat, twist, Lam,
+                              eff[P_D:P_D + 3], eff[QUAT_D:QUAT_D + 4], eff[TWIST_D:TWIST_D + 6],
+                              eff[ACCEL_D:ACCEL_D + 6], k, eff[STIFFNESS:STIFFNESS + 6], eff[XI:XI + 6],
+                              u[RHO_IMP], u[DAMPING_FLOOR])
         if shaping:
             metric = sh[SH_METRIC] != 0.0
             S = abs(dot(f_ext, e)) if metric else storage_energy(Lam, ev, k, e)
@@ -602,6 +632,9 @@ def ufic_kernel() -> Callable[..., None]:
                 rho_frc, rho_pc, rho_c = deviation_shaping(along, u[DELTA_FRC]), 1.0, 1.0
             else:  # unified
                 rho_pc = pre_contact_shaping(eff[P_C + 2] - p[2], u[X_MIN], u[DELTA_PC])
+                # Departs from A.2 eq. (14): a = f_dᵀ (x − x_d) = −f_dᵀ x̃, not the printed
+                # f_dᵀ x̃_c = f_dᵀ (x_c − x), so that force control fades in a free hole as the
+                # seed's text reports (control/shaping.py module docstring).
                 rho_c = contact_shaping(-dot(f_task[:3], e), u[S_MIN], u[DELTA_C])
                 rho_frc = u[RHO_IMP] * rho_pc * rho_c
             smoothing = 1.0 - math.exp(-2.0 * math.pi * pid[CUTOFF] * dt)

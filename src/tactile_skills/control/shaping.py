@@ -15,13 +15,23 @@
           = ½ (1 + cos(π (a − S_min) / δ_c))   S_min < a ≤ S_min + δ_c
           = 0                                  otherwise
 
-  Eq. (14) writes ``a = f_dᵀ x̃_c``, the text calls it "the tool alignment error ``f_dᵀ x̃``"
-  and says force control fades "when the peg enters the hole without obstruction, as there is
-  no contact to maintain". We use the pose error ``x̃ = x_d − x`` with the sign that makes that
-  happen: ``a = −f_dᵀ x̃ = f_dᵀ (x − x_d)`` (``f_d`` the force the robot exerts, in ``O``) is
-  positive when the force term has pulled the tool ahead of its impedance reference along the
-  desired force — nothing resists, so there is no contact to maintain — and negative while a
-  surface holds the tool back.
+  Eq. (14) writes ``a = f_dᵀ x̃_c`` with ``x̃_c = x_c − x`` of eq. (13), i.e.
+  ``a = f_dᵀ (x_c − x)``; the text calls it "the tool alignment error ``f_dᵀ x̃``" and says force
+  control fades "when the peg enters the hole without obstruction, as there is no contact to
+  maintain" (A.2 IV, Exp. 1). The printed ``f_dᵀ (x_c − x)`` cannot do that: with ``f_d`` pointing
+  into the hole it is negative everywhere below ``x_c``, so ``ρ_c = 1`` all the way down an
+  unobstructed hole, and positive above ``x_c``, where it switches force control off over the
+  approach that ``ρ_pc`` ramps it on. **The controller departs from eq. (14)** and, following the
+  text, passes the pose error ``x̃ = x_d − x`` with the sign that makes the reported behaviour
+  happen: ``a = −f_dᵀ x̃ = f_dᵀ (x − x_d)`` (translation only, ``f_d`` the force the robot exerts,
+  rotated to ``O``; with re-anchoring ``x_d`` is the effective reference). It is positive when the
+  force term has pulled the tool ahead of its impedance reference along the desired force —
+  nothing resists, so there is no contact to maintain — and negative while a surface holds the
+  tool back. :func:`contact_shaping` itself is eq. (14) of whatever alignment it is given.
+  Measured on ``Trial("adaptive_ufic", duration=16.0)`` of
+  :mod:`~tactile_skills.experiments.peg_in_hole` (ideal sensing): with this argument the peg is
+  inserted in 11.2 s at a 12.0 N peak; with the printed ``f_dᵀ (x_c − x)`` the run stops on the
+  25 N Cartesian reflex (30.5 N) about 1 s into the insertion.
 * the unified product ``ρ_frc = ρ_imp ρ_pc ρ_c`` (A.2 eq. (12));
 * the deviation form (A.1 eq. (9), A.5 eq. (7)) for contact loss, of the pose error along the
   desired force ``e = f̂_dᵀ x̃``, ``x̃ = x_d − x``: 1 while ``e ≥ 0`` (the reference lies inside
@@ -81,7 +91,11 @@ def pre_contact_shaping(x_c_err_z: float, x_min: float, delta_pc: float) -> floa
 
 
 def contact_shaping(alignment: float, s_min: float, delta_c: float) -> float:
-    """``ρ_c`` of A.2 eq. (14); ``alignment = f_dᵀ (x − x_c)`` (N·m), see the module docstring."""
+    """``ρ_c`` of A.2 eq. (14) of the tool alignment error ``alignment`` (N·m).
+
+    Eq. (14) prints ``alignment = f_dᵀ x̃_c = f_dᵀ (x_c − x)``; the unified controller passes
+    ``f_dᵀ (x − x_d)`` instead (its departure from the seed, module docstring).
+    """
     from tactile_skills.control import kernels
 
     return float(kernels.contact_shaping(float(alignment), float(s_min), float(delta_c)))
@@ -103,7 +117,9 @@ class ImpedanceShapingConfig(Config):
         s_max: energy bound ``S_max`` (J), A.1 Experiment I: 14 J (II: 2 J).
         rho_min: the constant ``ρ_min`` of eq. (8)/(21), in (0, 1).
         rate: rate constant of the dynamics (1/s); the seed's equations imply 1.
-        rho0: initial ``ρ_imp``.
+        rho0: initial ``ρ_imp``: 1, the stiff start of every seed experiment (A.1 Exp. I and
+            III, A.2 Exp. 1), not the ``ρ_imp(0) = 0`` printed with A.1 eq. (20) and A.2 eq. (7);
+            see :mod:`tactile_skills.control.ufic`. 0 runs the printed value.
         guard: enforce the stability guard of A.2 eq. (17)–(19).
         guard_tolerance: pose-error norm (m and rad combined) below which ``x̃`` counts as zero.
     """
