@@ -154,11 +154,9 @@ def test_without_a_part_the_search_gives_up_at_its_limit() -> None:
     result, rec, device = lever(fx, offset_obj=(0.0, 0.1, -floor), config=cfg)
     assert not result.success and result.reason == "part_not_found"
     x_obj = matrix_from_quat(fx.quat)[:, 0]
-    # The reference slides the whole search distance; the tip follows it less the deadband of the
-    # joints' stiction (a few mm at 1000 N/m on the franka profile).
-    travel = np.ptp(rec.signal("reference.p_d")[rec.phases == "part_search"] @ x_obj)
-    assert cfg.search_distance - 0.0005 < travel < cfg.search_distance + 0.0005
-    assert np.ptp(rec.signal("state.p")[rec.phases == "part_search"] @ x_obj) > 0.001
+    # The tip slides the whole search distance (its reference leads it by the stiction deadband).
+    travel = np.ptp(rec.signal("state.p")[rec.phases == "part_search"] @ x_obj)
+    assert cfg.search_distance - 0.0005 < travel < cfg.search_distance + 0.001
     assert not any(device.released())
 
 

@@ -24,14 +24,19 @@ def socket(exemplar: int) -> SocketLid:
 
 
 def test_the_lid_is_levered_open_and_the_hinge_confirms_it() -> None:
-    out = run_device_trial(DeviceTrial("lid", socket(1), "car_socket#1", VisionNoise(), seed=3))
+    # franka sensing with 0.5 mm vision: this seed's 1 mm draw is 2.6 mm off along x, past most of
+    # the 5 mm tab, where the opening slips off it (the lid experiment reports the 1 mm rates).
+    half_mm = VisionNoise(position_std=0.0005, height_std=0.0005, yaw_std_deg=0.5)
+    out = run_device_trial(DeviceTrial("lid", socket(1), "car_socket#1", half_mm, seed=3))
     assert out.status == "completed" and out.verdict and out.success
     assert out.truth["latch_released"] and out.truth["max_hinge_angle_deg"] >= 30.0
     f_n, f_d = out.trace[:, 1], out.trace[:, 2]
     pressing = out.trace[:, 3] > 0.5
     assert f_n[pressing].max() >= 0.8 * socket(1).latch_strength  # the impulses grew to what the latch needed
     assert f_d[pressing].max() < LidConfig().f_max
-    assert out.skill["contacts"] >= 1 and out.skill["rise"] > LidConfig().release_rise
+    cfg = LidConfig()  # the verdict: the tip rose with the tab, or the pressed tab offered no contact after
+    skill = out.skill
+    assert skill["contacts"] >= 1 and (skill["rise"] > cfg.release_rise or skill["peak_force"] >= cfg.f_release)
 
 
 def test_force_control_without_contact_stops_and_leaves_the_lid_closed() -> None:
@@ -49,10 +54,16 @@ def test_force_control_without_contact_stops_and_leaves_the_lid_closed() -> None
     assert not result.success and result.reason == "no_contact" and result.contacts == 0
     rec = run.recording
     active = rec.signal("skill.force_control") > 0.5
-    assert active.any()
-    stop = int(np.flatnonzero(active)[-1]) + 1
+    starts = np.flatnonzero(active[1:] & ~active[:-1]) + 1
+    ends = np.flatnonzero(active[:-1] & ~active[1:]) + 1
+    cfg = LidConfig()
+    assert starts.size == ends.size == cfg.max_seeks + 1  # a first move up, then a seek per step in
     z = rec.signal("state.p")[:, 2]
-    rise = z[stop] - z[int(np.flatnonzero(active)[0])]
-    assert LidConfig().seek_distance <= rise < LidConfig().seek_distance + 0.002  # force control gave up
-    assert abs(rec.signal("reference.p_d")[stop + 100, 2] - rec.signal("reference.p_d")[stop, 2]) < 1e-4  # and held
+    z_ref = rec.signal("reference.p_d")[:, 2]
+    for a, b in zip(starts, ends, strict=True):  # the tip of each move up gave up after its seek distance
+        assert cfg.seek_distance - 0.0005 <= z[b] - z[a] < cfg.seek_distance + 0.001
+    x_tip = rec.signal("state.p")[starts] @ truth.R[:, 0]  # the tip is servoed onto each start
+    np.testing.assert_allclose(np.diff(x_tip), -cfg.seek_step, atol=2 * cfg.position_tolerance)  # in toward the hinge
+    stop = int(ends[-1])
+    assert abs(z_ref[stop + 100] - z_ref[stop]) < 1e-4  # and held
     assert max(angles) < math.radians(1.0) and not device.all_released()

@@ -44,6 +44,8 @@ DEVICE = "dev"
 #: The tools of the levering runs and of the lid and rocking runs.
 LEVER_TOOL: dict[str, Any] = {"type": "lever_blade"}
 PEG_TOOL: dict[str, Any] = {"type": "peg"}
+#: The force-sensing profile of the workcell: a real Franka's (:mod:`tactile_skills.robot.sensing`).
+CELL_SENSING = "franka"
 #: Robot time after which a device run is cut off (s).
 MAX_RUN_S = 150.0
 D = TypeVar("D", bound=DeviceFixture)
@@ -82,8 +84,9 @@ def estimate_frame(fixture: DeviceFixture, noise: VisionNoise, rng: np.random.Ge
 def workcell(fixture: DeviceFixture, tool: dict[str, Any], seed: int,
              sensors: SensorConfig | None = None) -> tuple[MujocoRobot, Device]:
     """A robot holding ``tool`` in front of ``fixture``, with the device's runtime attached;
-    ``sensors`` is its force-sensing profile (``None``: the scene default)."""
-    config = SceneConfig.model_validate({"robot": {"tool": tool}, "fixtures": [TABLE, fixture]})
+    ``sensors`` is its force-sensing profile (``None``: :data:`CELL_SENSING`)."""
+    config = SceneConfig.model_validate({"robot": {"tool": tool}, "fixtures": [TABLE, fixture],
+                                         "sensors": {"profile": CELL_SENSING}})
     robot = MujocoRobot(Scene.from_config(config), seed=seed, sensors=sensors)
     return robot, fixture.attach(robot)
 

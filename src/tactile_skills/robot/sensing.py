@@ -99,8 +99,10 @@ PROFILES: dict[str, dict[str, Any]] = {
         "tau_ext_drift_time": 120.0,
     },
 }
-#: The profile a scene gets when its ``sensors:`` section names none.
-DEFAULT_PROFILE: ProfileName = "franka"
+#: The profile a scene gets when its ``sensors:`` section names none. The device workcell
+#: (levering, lid, rocking) and the press scene name ``franka``; the other scenes stay
+#: ``ideal`` until their skills cope with it (peg-in-hole, polishing and the mechanisms do not yet).
+DEFAULT_PROFILE: ProfileName = "ideal"
 
 
 class SensorConfig(Config):

@@ -122,7 +122,7 @@ from tactile_skills.geometry.rotations import (
 from tactile_skills.robot.state import RobotState
 from tactile_skills.skills.base import SkillRun
 from tactile_skills.skills.lever_detector import SuccessDetector, Verdict
-from tactile_skills.skills.moves import hold, move_to, move_until, settle_on
+from tactile_skills.skills.moves import guarded_move, hold, move_to, move_until, settle_on
 from tactile_skills.skills.object_frame import DOWN_OBJ, ObjectFrame
 from tactile_skills.skills.tare import tare
 from tactile_skills.store.memory import ContactPose, NotInMemoryError, SkillMemory
@@ -162,8 +162,8 @@ class LeverConfig(Config):
             gain ``k_fz`` (m/(N·s)).
         slide_settle: time the z force control gets on the floor before the slide starts (s).
         slide_arm, slide_baseline: ``F_x`` is read relative to the slide's drag, its mean over
-            ``slide_baseline`` (s) after the tip has moved ``slide_arm`` (m); see
-            :meth:`Levering._slide_to_part`.
+            ``slide_baseline`` (s) after the tip has moved ``slide_arm`` (m);
+            :func:`~tactile_skills.skills.moves.guarded_move`.
         slide_depth: the slide's reference stays between the one that holds the tip on the floor
             without pressing and this far below it (m): at most ``K · slide_depth`` on the floor.
         release_settle: after the fulcrum is found the reference is put back on the tip (the
@@ -650,61 +650,40 @@ class Levering:
         return bool(self.signals[1] > self.config.f_max)
 
     def _slide_to_part(self, ref: Reference, state: RobotState) -> SkillRun[tuple[RobotState, bool]]:
-        """Slide the tip along the floor toward +x until ``F_x − F̄_x > F_max`` (the part's edge).
-
-        ``F̄_x`` is the drag of the slide: the joints' friction after the torque sensors reads
-        as an external force (~3 N on the ``franka`` profile, more at breakaway), so ``F_x`` is
-        watched only once the measured tip has moved ``slide_arm`` (m), against its mean over
-        the next ``slide_baseline`` (s, capped at ``F_max``). A tip that never moves is against
-        something from the start: contact when ``F_x > 2 F_max``.
+        """Slide the tip along the floor toward +x until ``F_x`` rises ``F_max`` above the slide's
+        drag (the part's edge; :func:`~tactile_skills.skills.moves.guarded_move`: the joints'
+        friction after the torque sensors reads as ~3 N of ``F_x`` on the ``franka`` profile).
 
         The tip is kept on the floor by force, not by position: eq. (27) applied along z,
-        ``ż = k_Fz (F_z − F_slide)``, with the reference held between the floor height where the
-        descent stopped and ``slide_depth`` below it. A position reference a fixed clearance
-        above the floor point fails on a real arm: after the impact of the descent, joint
-        stiction holds the tip up to ~2 mm off its reference, and the tip then meets the part's
-        edge face, or its top, instead of the edge from below. The bounds keep a tared ``F_z``
-        that is off by a newton or two (the configuration has changed since the tare, and the
-        joints hold an unknown stiction torque) from lifting the tip or driving it down.
+        ``ż = k_Fz (F_z − F_slide)``, with the reference held between the one that holds the tip
+        on the floor without pressing and ``slide_depth`` below it. A position reference a fixed
+        clearance above the floor point fails on a real arm: after the impact of the descent,
+        joint stiction holds the tip up to ~2 mm off its reference, and the tip then meets the
+        part's edge face, or its top, instead of the edge from below. The bounds keep a tared
+        ``F_z`` that is off by a newton or two (the configuration has changed since the tare,
+        and the joints hold an unknown stiction torque) from lifting the tip or driving it down.
         Returns ``(state, touched)``.
         """
         cfg = self.config
-        z_axis, x_axis = self._R_obj[:, 2], self._R_obj[:, 0]
+        z_axis = self._R_obj[:, 2]
         self._on_tip(ref, state)  # release the impact; the force control presses the tip back down
         z_floor = float(z_axis @ ref.p_d)  # the reference that holds the tip on the floor without pressing
         ref.twist_d[:] = 0.0
-        step = cfg.search_speed * self.dt
-        t_slide = state.t + cfg.slide_settle
-        x_start = float(x_axis @ state.p)
-        t_base = math.inf  # set when the tip has moved
-        travelled = 0.0
-        drag_sum, drag_n, drag = 0.0, 0, 0.0
         sig = self.signals
-        while True:
-            if state.t >= t_slide:
-                f_x = float(sig[0])
-                if t_base == math.inf and float(x_axis @ state.p) - x_start > cfg.slide_arm:
-                    t_base = state.t + cfg.slide_baseline
-                if t_base - cfg.slide_baseline <= state.t < t_base:
-                    drag_sum += f_x
-                    drag_n += 1
-                    drag = min(drag_sum / drag_n, cfg.f_max)
-                stopped = (f_x - drag > cfg.f_max) if state.t >= t_base else (
-                    t_base == math.inf and f_x > 2.0 * cfg.f_max)
-                if stopped:
-                    ref.twist_d[:] = 0.0
-                    return state, True
-                if travelled >= cfg.search_distance:
-                    ref.twist_d[:] = 0.0
-                    return state, False
-                ref.p_d += step * x_axis
-                travelled += step
-                np.multiply(x_axis, cfg.search_speed, out=ref.twist_d[:3])
+
+        def press(ref: Reference, state: RobotState) -> None:
             z_ref = float(z_axis @ ref.p_d)
             dz = cfg.k_fz * (float(sig[1]) - cfg.slide_force) * self.dt
-            dz = min(max(dz, z_floor - cfg.slide_depth - z_ref), z_floor - z_ref)
-            ref.p_d += dz * z_axis
+            ref.p_d += min(max(dz, z_floor - cfg.slide_depth - z_ref), z_floor - z_ref) * z_axis
+
+        t_slide = state.t + cfg.slide_settle
+        while state.t < t_slide:
+            press(ref, state)
             state = yield ref
+        state, touched, _ = yield from guarded_move(ref, state, cfg.search_speed * self._R_obj[:, 0],
+                                                    lambda _: float(sig[0]), cfg.f_max, cfg.search_distance,
+                                                    cfg.slide_arm, cfg.slide_baseline, adjust=press)
+        return state, touched
 
     def _turn_until_fulcrum(self, ref: Reference, state: RobotState, speed_deg: float,
                             max_deg: float) -> SkillRun[tuple[RobotState, bool]]:

@@ -12,12 +12,20 @@ Algorithm
 ---------
 1. Approach without contact: the tip ``standoff`` beyond the tab's end, ``clearance`` below
    the tab's underside; slide in under the tab (no contact is expected).
-2. Force control establishes contact (seed 5.4: "start with force control"): velocity-resolved
-   force control along +z of the object, as seed A.7 eq. (27)–(28), ``ż = k_F (F_d(t) − F_n)``,
-   moves the tip up toward the tab until it presses it. While in contact the desired force
+2. Contact, then force control (seed 5.4: "start with force control"). Departure: the tip first
+   moves up at ``seek_speed`` until ``F_n`` rises ``f_contact`` above the move's own drag
+   (:func:`~tactile_skills.skills.moves.guarded_move`). On a real arm the joints' friction
+   after the torque sensors reads as ``F_n`` of a few newtons while the tip moves up, which a
+   force-controlled approach takes for the tab (on the ``franka`` profile it pressed on thin air
+   and reported the lid released); every ``F_n`` below is read less that drag. In contact,
+   velocity-resolved force control along +z of the object, as seed A.7 eq. (27)–(28),
+   ``ż = k_F (F_d(t) − F_n)``, presses the tab. While in contact the desired force
    follows the periodic pattern of A.7 eq. (26), ``F_d(t) = F₀ + g(t) + A_F sin(2π t/t_c)``,
    ``g(t) = offset_gain · A_F t / t_c``: force impulses that grow each cycle, because the force
    the latch needs is not known.
+   No contact within ``seek_distance`` (before any contact): vision put the tip beyond the
+   tab's end; it goes back down, in toward the hinge by ``seek_step``, and seeks again (not in
+   the seed), up to ``max_seeks`` times.
 3. Contact lost (``F_n < f_lost`` for ``lost_time``, or no contact within ``seek_distance``):
    force control stops and the reference holds the robot where it is. If the tip rose more than
    ``release_rise`` above the contact while pressing, the latch gave way and the lid is free
@@ -43,11 +51,12 @@ from tactile_skills.geometry.frames import Pose
 from tactile_skills.geometry.rotations import FloatArray, quat_from_rotvec
 from tactile_skills.robot.state import RobotState
 from tactile_skills.skills.base import SkillRun
-from tactile_skills.skills.moves import hold, move_to
+from tactile_skills.skills.moves import guarded_move, hold, move_to, settle_on
 from tactile_skills.skills.object_frame import ObjectFrame
 from tactile_skills.skills.tare import tare
 
 LidReason = Literal["released", "no_contact", "no_release"]
+_Z = np.array([0.0, 0.0, 1.0])
 
 
 class LidConfig(Config):
@@ -61,7 +70,15 @@ class LidConfig(Config):
         f_contact: contact is sensed above this ``F_n`` (N).
         f_lost: contact is lost below this ``F_n`` (N) …
         lost_time: … for this long (s).
-        seek_distance: travel of force control without contact before it stops (m).
+        seek_distance, seek_speed: travel (m) and speed (m/s) of the move up to the tab before
+            it gives up without contact.
+        position_tolerance, settle_time: under the tab the measured tip is servoed onto its
+            point (:func:`~tactile_skills.skills.moves.settle_on`) to ``position_tolerance`` (m)
+            for at most ``settle_time`` (s): an impedance-controlled arm stops up to ~2 mm short
+            of its reference (``franka`` sensing profile), which is most of the tab.
+        seek_step, max_seeks: after a move up that met nothing, the tip goes back down and in
+            toward the hinge by ``seek_step`` (m) more each time, up to ``max_seeks`` times (a
+            vision error along x puts it beyond the tab's end).
         f_start: ``F₀`` (N).
         force_amplitude: ``A_F`` (N).
         cycle_time: ``t_c`` (s).
@@ -70,7 +87,8 @@ class LidConfig(Config):
         k_f: ``k_F`` of the velocity-resolved force control (m/(N·s)).
         speed_max: bound of the force-controlled speed (m/s).
         release_rise: rise of the tip above the contact that means the latch gave way (m).
-        f_release: a tab pressed this hard that then offers no contact has let go (N).
+        f_release: a tab pressed this hard (above the approach's drag) that then offers no contact has
+            let go (N).
         open_angle_deg: how far the skill swings the lid open (deg).
         max_contacts: episodes of force control (restarts) before giving up.
         max_press_time: pressing time without release before giving up (s).
@@ -88,6 +106,11 @@ class LidConfig(Config):
     f_lost: PositiveFloat = Field(0.3, le=20.0)
     lost_time: PositiveFloat = Field(0.05, le=2.0)
     seek_distance: PositiveFloat = Field(0.006, le=0.05)
+    seek_speed: PositiveFloat = Field(0.005, le=0.05)
+    seek_step: PositiveFloat = Field(0.002, le=0.02)
+    position_tolerance: PositiveFloat = Field(0.0002, le=0.005)
+    settle_time: PositiveFloat = Field(1.5, le=10.0)
+    max_seeks: int = Field(3, ge=0, le=20)
     f_start: PositiveFloat = Field(2.0, le=50.0)
     force_amplitude: float = Field(1.5, ge=0.0, le=50.0)
     cycle_time: PositiveFloat = Field(1.0, le=30.0)
@@ -96,7 +119,7 @@ class LidConfig(Config):
     k_f: PositiveFloat = Field(0.008, le=0.1)
     speed_max: PositiveFloat = Field(0.05, le=0.2)
     release_rise: PositiveFloat = Field(0.002, le=0.02)
-    f_release: PositiveFloat = Field(3.0, le=50.0)
+    f_release: PositiveFloat = Field(2.0, le=50.0)
     open_angle_deg: PositiveFloat = Field(60.0, le=120.0)
     max_contacts: PositiveInt = Field(6, le=100)
     max_press_time: PositiveFloat = Field(20.0, le=300.0)
@@ -178,12 +201,26 @@ class LidOpening:
         state = yield from move_to(ref, state, self.frame.point(outside), speed=0.05)
         state, _ = yield from tare(ref, state, cfg.tare_time, into=self.frame.tare)
         state = yield from move_to(ref, state, self.frame.point(under), speed=0.02, phase="slide_in")
+        state, _ = yield from settle_on(ref, state, self.frame.point(under), cfg.position_tolerance, cfg.settle_time)
         contacts, peak, rise = 0, 0.0, 0.0
         p_contact = self.frame.point(under)
         t_press = 0.0
         reason: LidReason = "no_release"
-        for _ in range(cfg.max_contacts):
+        seeks = 0
+        for _ in range(cfg.max_contacts + cfg.max_seeks):
             state, pressed = yield from self._force_control(ref, state, t_press)
+            if not pressed.touched and contacts == 0 and seeks < cfg.max_seeks:
+                # Nothing above: vision put the tip beyond the tab's end. Back down under the
+                # tab's nominal height and in toward the hinge by a step, and seek again.
+                seeks += 1
+                ref.phase = "seek"
+                retry = under - np.array([seeks * cfg.seek_step, 0.0, 0.0])
+                state = yield from move_to(ref, state, self.frame.point(retry - cfg.clearance * _Z),
+                                           speed=0.02)
+                state = yield from move_to(ref, state, self.frame.point(retry), speed=0.02)
+                state, _ = yield from settle_on(ref, state, self.frame.point(retry), cfg.position_tolerance,
+                                                cfg.settle_time)
+                continue
             t_press += pressed.time
             peak, rise = max(peak, pressed.peak), max(rise, pressed.rise)
             if pressed.touched:
@@ -209,33 +246,32 @@ class LidOpening:
         """Velocity-resolved force control along +z until contact is lost or never comes; the
         force pattern continues from ``t_pressed`` (s) of earlier pressing."""
         cfg = self.config
-        ref.phase = "force_control"
         sig = self.signals
         sig[2] = 1.0
         z = self._z
-        z_start = float(z @ state.p)
-        touched, t_touch, z_touch, t_lost, peak = False, 0.0, z_start, 0.0, 0.0
+        state, touched, drag = yield from guarded_move(ref, state, cfg.seek_speed * z, self._f_n, cfg.f_contact,
+                                                       cfg.seek_distance, phase="force_control")
         p_touch = state.p.copy()
+        if not touched:
+            ref.p_d[:] = state.p
+            sig[2] = sig[3] = 0.0
+            return state, _Pressed(False, 0.0, 0.0, p_touch, 0.0)
+        t_touch, z_touch, t_lost, peak = state.t, float(z @ state.p), 0.0, 0.0
         g_rate = cfg.offset_gain * cfg.force_amplitude / cfg.cycle_time
         omega = 2.0 * math.pi / cfg.cycle_time
         while True:
-            f_n = self._f_n(state)
+            f_n = self._f_n(state) - drag  # the tab's force: the joints' friction read as drag is not
             height = float(z @ state.p)
-            if not touched and f_n > cfg.f_contact:
-                touched, t_touch, z_touch = True, state.t, height
-                p_touch[:] = state.p
-            t = state.t - t_touch + t_pressed if touched else 0.0
+            t = state.t - t_touch + t_pressed
             f_d = min(cfg.f_start + g_rate * t + cfg.force_amplitude * math.sin(omega * t), cfg.f_max)
             peak = max(peak, f_n)
             t_lost = t_lost + self.dt if f_n < cfg.f_lost else 0.0
-            gone = touched and t_lost >= cfg.lost_time
-            missed = not touched and height - z_start > cfg.seek_distance
-            if gone or missed or (touched and t >= cfg.max_press_time):
+            if t_lost >= cfg.lost_time or t >= cfg.max_press_time:
                 ref.p_d[:] = state.p
                 sig[2] = 0.0
-                rise = height - z_touch if touched else 0.0
+                rise = height - z_touch
                 sig[3] = rise
-                return state, _Pressed(touched, rise, t - t_pressed if touched else 0.0, p_touch, peak)
+                return state, _Pressed(True, rise, t - t_pressed, p_touch, peak)
             speed = min(max(cfg.k_f * (f_d - f_n), -cfg.speed_max), cfg.speed_max)
             np.multiply(z, speed * self.dt, out=self._step)
             ref.p_d += self._step

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -107,4 +108,64 @@ def settle_on(ref: Reference, state: RobotState, p_goal: FloatArray, tolerance: 
             return state, False
         ref.p_d += (gain * (state.t - t_last)) * err
         t_last = state.t
+        state = yield ref
+
+
+def guarded_move(ref: Reference, state: RobotState, velocity: FloatArray, force: Callable[[RobotState], float],
+                 threshold: float, max_distance: float, arm: float = 0.0003, baseline: float = 0.15,
+                 overrun: float = 0.005, adjust: Callable[[Reference, RobotState], None] | None = None,
+                 phase: str | None = None) -> SkillRun[tuple[RobotState, bool, float]]:
+    """Drive the reference at ``velocity`` (m/s, ``(3,)`` in ``O``) until the resisting force rises
+    ``threshold`` (N) above the move's own drag.
+
+    On a real arm the joints' friction after the torque sensors reads as an external force
+    opposing the motion (a few newtons on the ``franka`` sensing profile, more at breakaway), so
+    a fixed threshold on ``force(state)`` — the force opposing the move, N — fires in free
+    motion. Contact is therefore taken relative to the drag ``F̄``: once the measured TCP has
+    moved ``arm`` (m) along the move, ``F̄`` is the mean of ``force`` over the next ``baseline``
+    (s), capped at ``threshold``, and contact is ``force − F̄ > threshold``. A TCP that has not
+    moved at all is against something from the start: contact when ``force > 2 · threshold``.
+    ``adjust(ref, state)``, if given, is called every tick after the reference has advanced
+    (e.g. force control along another axis). Returns ``(state, touched, F̄)``; ``touched`` is
+    False when the measured TCP travelled ``max_distance`` (m) along the move without contact,
+    or the reference got ``overrun`` (m) further than that (the TCP lags the reference by the
+    joints' stiction deadband, ~2–3 mm at 1000 N/m on the ``franka`` profile, so a distance
+    counted on the reference would stop short). The reference stays where it was when contact
+    came.
+    """
+    if phase is not None:
+        ref.phase = phase
+    v = np.asarray(velocity, dtype=float)
+    speed = float(np.linalg.norm(v))
+    if speed <= 0.0:
+        raise ValueError("guarded_move needs a non-zero velocity")
+    direction = v / speed
+    start = float(direction @ state.p)
+    t_last = state.t
+    t_base = math.inf
+    travelled = 0.0
+    drag_sum, drag_n, drag = 0.0, 0, 0.0
+    ref.twist_d[:3] = v
+    ref.twist_d[3:] = 0.0
+    ref.accel_d[:] = 0.0
+    while True:
+        f = force(state)
+        if t_base == math.inf and float(direction @ state.p) - start > arm:
+            t_base = state.t + baseline
+        if t_base - baseline <= state.t < t_base:
+            drag_sum += f
+            drag_n += 1
+            drag = min(drag_sum / drag_n, threshold)
+        if (f - drag > threshold) if state.t >= t_base else (t_base == math.inf and f > 2.0 * threshold):
+            ref.twist_d[:] = 0.0
+            return state, True, drag
+        if float(direction @ state.p) - start >= max_distance or travelled >= max_distance + overrun:
+            ref.twist_d[:] = 0.0
+            return state, False, drag
+        step = speed * (state.t - t_last)
+        t_last = state.t
+        ref.p_d += step * direction
+        travelled += step
+        if adjust is not None:
+            adjust(ref, state)
         state = yield ref

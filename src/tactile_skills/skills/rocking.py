@@ -15,8 +15,10 @@ Alternating sides ``s = −1, +1, −1, …`` (the side of the battery the peg p
 
 1. *Hop* over the battery to side ``s`` (up, across, down), ``standoff`` from its flank, at
    the push height.
-2. *Touch*: a guarded move toward the battery until the contact force ``F_n`` (the battery
-   pushing the peg back, along the push direction ``d = −s x``) exceeds ``f_contact``.
+2. *Touch*: the wrench tared in free air beside the battery, a guarded move toward it until
+   the contact force ``F_n`` (the battery pushing the peg back, along the push direction
+   ``d = −s x``) rises ``f_contact`` above the move's own drag (the joints' friction reads as
+   a force opposing any motion on a real arm; :func:`~tactile_skills.skills.moves.guarded_move`).
 3. *Impulse* ``k``: the reference holds the touch point while a feed-forward force along ``d``
    (seed A.7 eq. (9)) rises and falls as a half sine of peak ``F_k = f_start + k · f_step``
    over ``impulse_time`` — the gradually increasing impulses.
@@ -46,7 +48,7 @@ from tactile_skills.geometry.frames import Pose
 from tactile_skills.geometry.rotations import FloatArray
 from tactile_skills.robot.state import RobotState
 from tactile_skills.skills.base import SkillRun
-from tactile_skills.skills.moves import move_to, move_until
+from tactile_skills.skills.moves import guarded_move, move_to
 from tactile_skills.skills.object_frame import ObjectFrame
 from tactile_skills.skills.tare import tare
 
@@ -215,8 +217,8 @@ class Rocking:
             state, _ = yield from tare(ref, state, cfg.tare_time, into=self.frame.tare)
             np.multiply(self.frame.R[:, 0], -side, out=self._d)
             self._side = self.signals[3] = side
-            state, touched = yield from move_until(ref, state, cfg.touch_speed * self._d, self._touching, reach,
-                                                   phase="touch")
+            state, touched, _ = yield from guarded_move(ref, state, cfg.touch_speed * self._d, self._f_n,
+                                                        cfg.f_contact, reach, phase="touch")
             if not touched:
                 return state, _Rocked(side, k, peak, not middle, middle, before.last_force)
             force = self._force(k)
@@ -229,9 +231,6 @@ class Rocking:
             if middle:
                 side = -side
         return state, _Rocked(side, k, peak, False, last_force=self._force(k - 1))
-
-    def _touching(self, state: RobotState) -> bool:
-        return self._f_n(state) > self.config.f_contact
 
     def _impulse(self, ref: Reference, state: RobotState, force: float) -> SkillRun[tuple[RobotState, bool, float]]:
         """One half-sine impulse of peak ``force`` along ``d``; returns ``(state, free, peak F_n)``."""

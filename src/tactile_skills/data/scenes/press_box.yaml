@@ -4,9 +4,8 @@ robot:
   q0: [0.0, -0.35, 0.0, -2.4, 0.0, 2.05, 0.785398]
   tool: {type: probe, length: 0.06, tip_radius: 0.004}
   ft_sensor: true
-sensors:
-  tau_ext_noise_std: 0.02
-  tau_ext_cutoff_hz: 100
+sensors:  # a real Franka's estimate (robot/sensing.py); `--set sensing=ideal` for the exact model
+  profile: franka
 safety:
   tcp_speed_limit: 0.5
 fixtures:
