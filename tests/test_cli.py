@@ -38,7 +38,10 @@ def test_experiment_writes_its_folder_and_plot_reads_its_log(tmp_path: Path) -> 
     results = json.loads((out_dir / "results.json").read_text())
     assert results["meta"]["quick"] is True and results["meta"]["seed"] == 3
     assert abs(results["contact_force_true_n"]["mean"] - 10.0) < 0.2
-    assert results["estimate_error_max_n"] < 0.5
+    # Default (franka) sensing: the raw estimate carries the free-motion offset (0.6 N here), so
+    # the press is read relative to its tare; the raw error < 0.5 N holds only with `ideal`.
+    assert results["sensing_profile"] == "franka"
+    assert results["tared_estimate_error_max_n"] < 0.5
     report = (out_dir / "report.md").read_text()
     assert "| metric | ours | seed | note |" in report and "press_force.png" in report
     assert (out_dir / "press_force.png").stat().st_size > 10_000

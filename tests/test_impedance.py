@@ -61,7 +61,12 @@ def test_disturbed_arm_returns_without_oscillation() -> None:
         state = robot.read()
         errors.append(np.linalg.norm(ref.p_d - state.p))
     errors_arr = np.array(errors)
-    assert errors_arr[-1] < 2e-4
+    # Default (franka) sensing: the backend's gravity compensation ĝ ≠ g and the unmodelled joint
+    # friction leave a steady-state error of (ĝ − g)/K plus the stiction band, 0.5–1.6 mm at
+    # K = 1000 N/m over seeds 0–3 (this seed: 0.54 mm; ideal sensing: < 1e-9 m). So the arm must
+    # come to rest near the reference, not on it: < 2 mm, and still (< 20 µm over the last 0.5 s).
+    assert errors_arr[-1] < 2e-3
+    assert np.ptp(errors_arr[-500:]) < 2e-5  # settled, not oscillating or creeping
     assert errors_arr.max() <= 0.0301  # no overshoot beyond the start error
     assert errors_arr[1500:].max() < 0.002
 

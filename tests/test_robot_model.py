@@ -27,7 +27,9 @@ def test_arm_actuators_are_torque_motors_with_franka_limits() -> None:
 
 def test_gravity_is_compensated_by_the_backend() -> None:
     """Zero commanded torque holds the arm still: controllers never add gravity."""
-    robot = make_robot(tool={"type": "polishing_disc"}, fixtures=[])
+    # Exact-model property: only the ideal profile compensates the plant's true gravity
+    # (franka adds ĝ ≠ g and unmodelled friction, so the arm sags and τ_ext reads the error).
+    robot = make_robot(tool={"type": "polishing_disc"}, fixtures=[], sensors={"profile": "ideal"})
     q0 = robot.read().q.copy()
     for _ in range(1000):
         robot.read()

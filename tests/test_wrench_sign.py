@@ -14,7 +14,9 @@ from tactile_skills.skills.press import PressSkill
 
 
 def test_pressing_down_gives_positive_z_and_matches_the_contact_force() -> None:
-    robot = make_robot(tool={"type": "probe"}, ft_sensor=True)
+    # Sign convention and estimate-equals-contact-force within 0.5 N: a property of the exact
+    # model, so the ideal profile (franka's free-motion offset alone is a few newtons).
+    robot = make_robot(tool={"type": "probe"}, ft_sensor=True, sensors={"profile": "ideal"})
     controller = CartesianImpedance()
     skill = PressSkill([0.5, 0.0, BOX_TOP + 0.01], force=10.0, press_time=2.0, measure_window=1.0)
     recorder = Recorder(controller.signal_names, skill.signal_names)
@@ -45,7 +47,9 @@ def test_pressing_down_gives_positive_z_and_matches_the_contact_force() -> None:
 
 def test_an_applied_push_is_measured_with_its_sign_and_lever_arm() -> None:
     """A 5 N push along +x at the TCP reads F_ext = (+5, 0, 0) with no moment at the TCP."""
-    robot = make_robot(tool={"type": "probe"}, fixtures=[], sensors={"tau_ext_noise_std": 0.0})
+    # Sign and lever arm to 0.05 N / 0.02 N·m: checks the Jacobian mapping, so the exact,
+    # noise-free model (the franka profile's model error and friction would read several N).
+    robot = make_robot(tool={"type": "probe"}, fixtures=[], sensors={"profile": "ideal", "tau_ext_noise_std": 0.0})
     tool = robot.model.body("tool").id
 
     class Push:

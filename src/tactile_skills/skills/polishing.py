@@ -3,9 +3,11 @@
 The skill is Algorithm 1 of seed A.1 in the primitive skeleton of
 :mod:`~tactile_skills.skills.primitives`:
 
-* ``P1`` contact initiation: approach the start of the polishing motion, then search along the
-  surface normal with the force policy ``f_d`` active until the surface holds the tool
-  (free motion, Experiment I: just move to the start);
+* ``P1`` contact initiation: approach the start of the polishing motion, tare the wrench
+  estimate there (still, in free air: a real arm's estimate is off by a few newtons,
+  :mod:`tactile_skills.skills.tare`), then search along the surface normal with the force policy
+  ``f_d`` active until the surface holds the tool (free motion, Experiment I: just move to the
+  start); every force below is the tared one;
 * ``P2`` manipulation: a periodic DMP drives the TCP's x and y in ``O`` at the AFO's frequency
   ``Ω``, the reference holds ``inset`` below the contact point along the normal, and the robot
   presses with ``f_d`` (5 N in Experiments II–III). The motion is learned online by
@@ -73,7 +75,9 @@ class PolishingConfig(Config):
         approach_speed: speed of the approach move (m/s).
         search_speed: speed of the guarded search for the surface (m/s).
         max_search: search length beyond the expected surface (m).
-        contact_force: normal force that counts as contact (N).
+        contact_force: normal force that counts as contact (N, relative to the tare).
+        tare_time: P1 averages the wrench estimate this long, still and in free air at the
+            approach point, before the search (s); 0: no tare (raw forces). Contact only.
         retract_height: lift-off height of contact termination (m).
         blend_time: blend between primitives (s); also the time P2's motion takes to stop after a
             contact loss.
@@ -94,6 +98,7 @@ class PolishingConfig(Config):
     search_speed: PositiveFloat = 0.01
     max_search: NonNegativeFloat = 0.08
     contact_force: PositiveFloat = 2.0
+    tare_time: NonNegativeFloat = Field(0.2, le=5.0)
     retract_height: NonNegativeFloat = 0.05
     blend_time: NonNegativeFloat = 0.3
     ramp_time: NonNegativeFloat = 1.0
@@ -139,7 +144,7 @@ class PolishingSkill:
         quat: TCP orientation (default: pointing down).
 
     ``signals``: the active primitive's index, the blend weight, ``Ω`` (rad/s), the learning
-    gate ``1 − ρ_imp`` and the estimated normal force (N).
+    gate ``1 − ρ_imp`` and the estimated normal force relative to the tare (N).
     """
 
     name = "polishing"
@@ -162,7 +167,8 @@ class PolishingSkill:
                                                  stop_time=cfg.blend_time)
         primitives: list[TactilePrimitive] = [
             ContactInitiation(self.server, cfg.approach_height, cfg.approach_speed, cfg.search_speed,
-                              cfg.max_search, cfg.contact_force, search=cfg.contact, quat=as_quat(quat)),
+                              cfg.max_search, cfg.contact_force, search=cfg.contact, quat=as_quat(quat),
+                              tare_time=cfg.tare_time, inset=cfg.inset),
             self.manipulation,
             ContactTermination(self.server, cfg.retract_height),
         ]

@@ -3,15 +3,21 @@
 Phases: ``approach`` (move above the target), ``tare`` (hold still above it and capture the
 free-motion baseline of the wrench estimate, :mod:`tactile_skills.skills.tare`), ``descend``
 (guarded move down until the tared contact force exceeds ``contact_threshold``), ``press``
-(hold the contact pose and add the feed-forward wrench ``f_ff = [0, 0, −force]``; with the
-reference at the contact point the impedance spring adds only what the surface yields),
-``retract``.
+(hold the contact pose and add the feed-forward wrench ``f_ff = [0, 0, −(force + F̂_z,0)]``;
+with the reference at the contact point the impedance spring adds only what the surface
+yields), ``retract``.
 
 The skill reads only the robot's estimated external wrench; it knows the surface height only
 roughly (``target`` may be off by centimetres along z). Taring is what an integrator does on a
 real Franka, whose estimate is off by a few newtons in free motion: contact is detected and the
-press force measured relative to the baseline, ``F̃_z = F̂_z − F̂_z,0``. ``tare_time=0`` reads
-the raw estimate instead (the behaviour before taring; ``tactile experiment sensing`` compares).
+press force measured relative to the baseline, ``F̃_z = F̂_z − F̂_z,0``. The baseline is also
+what the press must add to its feed-forward: in free motion the estimate reads the robot's
+gravity model error ``ĝ − g`` (mapped to the TCP) as an apparent external force, which the
+impedance spring holds as a small sag; once the reference is put at the contact point that
+error acts on the surface, so ``f_ff = −force`` would press with ``force − F̂_z,0``. With
+``f_ff,z = −(force + F̂_z,0)`` the surface gets ``force`` and the tared estimate reads it.
+``tare_time=0`` reads the raw estimate and feeds forward ``−force`` (the behaviour before
+taring; ``tactile experiment sensing`` compares).
 """
 
 from __future__ import annotations
@@ -118,7 +124,9 @@ class PressSkill:
             return PressResult(False, float("nan"), 0.0, 0.0)
         contact_height = float(state.p[2])
         ref.p_d[:] = state.p
-        ref.wrench_ff[2] = -self.force
+        # The baseline is the model's gravity error seen as a force at the TCP: feed it forward
+        # so the tared force, not the raw one, is what the surface gets (module docstring).
+        ref.wrench_ff[2] = -(self.force + self.tare.baseline[2])
         ref.phase = "press"
         forces: list[float] = []
         t_end = state.t + self.press_time

@@ -59,6 +59,14 @@ All vectors are in the base frame ``O``. The force policy is written into
 ``Reference.wrench_d`` with the task frame ``quat_task`` at identity, i.e. in ``O``: run the
 primitives under :class:`~tactile_skills.control.ufic.UnifiedForceImpedance` with
 ``task_frame="reference"``.
+
+**Tared forces.** A real arm's estimate ``O_F_ext_hat_K`` is off by a few newtons even in free
+motion (:mod:`tactile_skills.robot.sensing`), so the primitives read every force relative to a
+baseline :attr:`ParameterServer.tare` (:mod:`tactile_skills.skills.tare`) that
+:class:`ContactInitiation` captures, still and in free air at the approach point, before it
+searches for the surface: contact is detected, the force ``f_d`` regulated and the release in
+``P3`` judged on the tared normal force ``(F̂ − F̂₀)·n``. The controller's force PID closes on the
+raw estimate, so the force policy asks it for ``f_d + F̂₀·n`` (:meth:`ParameterServer.force_command`).
 """
 
 from __future__ import annotations
@@ -66,7 +74,7 @@ from __future__ import annotations
 import math
 from collections.abc import Generator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -79,6 +87,7 @@ from tactile_skills.motion.teaching import PeriodicMotionLearner
 from tactile_skills.robot.state import RobotState
 from tactile_skills.skills.base import SkillRun
 from tactile_skills.skills.moves import move_to
+from tactile_skills.skills.tare import WrenchTare, tare
 
 SUCCESS = "success"
 FAILURE = "failure"
@@ -86,6 +95,7 @@ TERMINAL = (SUCCESS, FAILURE)
 
 #: A running primitive: yields the event raised this tick (or None), receives the next state.
 PrimitiveRun = Generator[str | None, RobotState, str | None]
+T = TypeVar("T")
 
 
 class ShapingSignals(Protocol):
@@ -133,6 +143,8 @@ class ParameterServer:
         v_g: the velocity of ``x_g`` (m/s, ``O``), zero unless P2 moves it.
         f_d: desired contact force along ``−normal`` (N, the force the robot exerts), ≥ 0.
         normal: unit surface normal (``O``), pointing away from the work piece.
+        tare: the free-motion baseline of the wrench estimate ``wrench_ext_O`` that every force
+            is read relative to (zero until :class:`ContactInitiation` captures it).
     """
 
     shaping: ShapingSignals
@@ -140,6 +152,7 @@ class ParameterServer:
     f_d: float = 0.0
     normal: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     v_g: FloatArray = field(default_factory=lambda: np.zeros(3))
+    tare: WrenchTare = field(default_factory=WrenchTare)
 
     def __post_init__(self) -> None:
         x_g = np.asarray(self.x_g, dtype=float).reshape(-1)
@@ -159,18 +172,25 @@ class ParameterServer:
         return out
 
     def normal_force(self, state: RobotState) -> float:
-        """The estimated contact force the work piece exerts along ``normal`` (N, > 0 in contact)."""
-        return float(np.dot(state.wrench_ext_O[:3], self.normal))
+        """The estimated contact force the work piece exerts along ``normal``, relative to the
+        tare (N, > 0 in contact)."""
+        return float(np.dot(self.tare.wrench(state)[:3], self.normal))
+
+    def force_command(self, f: float) -> float:
+        """The command along ``−normal`` that makes the *tared* normal force ``f`` (N): the
+        controller's force PID closes on the raw estimate, which reads ``F̂₀·n`` with no contact."""
+        return f + float(np.dot(self.tare.baseline[:3], self.normal))
 
     def set_force_policy(self, ref: Reference, f_d: float) -> None:
-        """``ref.wrench_d = −f_d n`` in ``O`` (task frame at identity)."""
+        """``ref.wrench_d = −f_d n`` in ``O`` (task frame at identity); ``f_d`` is the command,
+        see :meth:`force_command`."""
         ref.quat_task[:] = (1.0, 0.0, 0.0, 0.0)
         ref.wrench_d[:3] = self.normal
         ref.wrench_d[:3] *= -f_d
         ref.wrench_d[3:] = 0.0
 
 
-def _drive(sub: SkillRun[RobotState]) -> Generator[None, RobotState, RobotState]:
+def _drive(sub: SkillRun[T]) -> Generator[None, RobotState, T]:
     """Run a reference-yielding sub-skill (e.g. :func:`move_to`) inside a primitive, raising no event."""
     try:
         next(sub)
@@ -190,13 +210,17 @@ class ContactInitiation:
     is), then a guarded search along ``−normal`` at ``search_speed`` with the force policy
     ``f_d`` already active, so force shaping ``ρ_frc`` brings the force in. The force policy is
     zero during the approach move and ramps (minimum jerk, ``force_ramp`` s) from what the
-    primitive inherited to ``f_d`` when the search starts. During the search the reference's
+    primitive inherited to ``f_d`` when the search starts. After the approach move, still and in
+    free air, it tares the wrench (``tare_settle`` s to settle, then the mean over ``tare_time``
+    s into :attr:`ParameterServer.tare`); re-entered in contact, it keeps the earlier baseline.
+    ``f_d`` and ``contact_force`` are tared normal forces. During the search the reference's
     position and velocity orthogonal to the normal are those of ``x_g``, ``v_g``: after a contact
     loss the manipulation primitive still moves the goal while its motion slows to a stop, so the
     two references agree and the blend between them is seamless. ``contact`` is raised
     when the estimated normal force reaches ``contact_force`` and ``ρ_frc = 1`` (the reference
     has caught up with the tool the surface holds: ``x = x_g``), and ``x_g`` becomes the contact
-    point; ``no_contact`` after ``max_search`` metres without contact.
+    point; from then on the reference sinks on at ``search_speed`` to ``inset`` below it and holds
+    there. ``no_contact`` after ``max_search`` metres without contact.
 
     Args:
         server: the shared parameters.
@@ -208,16 +232,22 @@ class ContactInitiation:
         search: False for free motion (no contact is sought).
         quat: TCP orientation during the approach (w, x, y, z); default: keep the reference's.
         force_ramp: duration of the force ramp at the start of the search (s).
+        tare_time: how long the wrench is averaged for the tare (s); 0: no tare (raw forces).
+        tare_settle: how long the arm is held still after the approach before the tare (s).
+        inset: after contact the reference sinks on at ``search_speed`` to this depth below the
+            contact point (m): the depth the next primitive presses from (P2's ``inset``).
     """
 
     name = "P1"
 
     def __init__(self, server: ParameterServer, approach_height: float = 0.03, approach_speed: float = 0.1,
                  search_speed: float = 0.01, max_search: float = 0.08, contact_force: float = 2.0,
-                 search: bool = True, quat: ArrayLike | None = None, force_ramp: float = 0.3) -> None:
-        if min(approach_height, max_search, contact_force, force_ramp) < 0.0 or min(approach_speed,
-                                                                                    search_speed) <= 0.0:
-            raise ConfigError("P1 needs approach_height, max_search, contact_force, force_ramp >= 0 and speeds > 0")
+                 search: bool = True, quat: ArrayLike | None = None, force_ramp: float = 0.3,
+                 tare_time: float = 0.2, tare_settle: float = 0.3, inset: float = 0.0) -> None:
+        if min(approach_height, max_search, contact_force, force_ramp, tare_time, tare_settle, inset) < 0.0 or min(
+                approach_speed, search_speed) <= 0.0:
+            raise ConfigError("P1 needs approach_height, max_search, contact_force, force_ramp, tare_time, "
+                              "tare_settle, inset >= 0 and speeds > 0")
         self.server = server
         self.approach_height = float(approach_height)
         self.approach_speed = float(approach_speed)
@@ -227,6 +257,9 @@ class ContactInitiation:
         self.search = search
         self.quat = None if quat is None else np.asarray(quat, dtype=float)
         self.force_ramp = float(force_ramp)
+        self.tare_time = float(tare_time)
+        self.tare_settle = float(tare_settle)
+        self.inset = float(inset)
 
     def run(self, state: RobotState, ref: Reference) -> PrimitiveRun:
         srv = self.server
@@ -244,7 +277,11 @@ class ContactInitiation:
             f_start = 0.0
             srv.set_force_policy(ref, 0.0)
             state = yield from _drive(move_to(ref, state, above, self.quat, speed=self.approach_speed))
+            if self.tare_time > 0.0:
+                state, _ = yield from _drive(tare(ref, state, self.tare_time, settle=self.tare_settle,
+                                                  into=srv.tare, phase=None))
         start_height = float(np.dot(ref.p_d, n))
+        f_command = srv.force_command(srv.f_d)
         lateral = np.zeros(3)
         t0 = state.t
         ref.twist_d[3:] = 0.0
@@ -255,10 +292,21 @@ class ContactInitiation:
                 ref.twist_d[:] = 0.0
                 srv.x_g[:] = state.p
                 srv.v_g[:] = 0.0
+                # The reference sinks on at the search speed to `inset` below the contact point:
+                # the tool is still pressing into the surface, and a reference held above it would
+                # let ρ_frc dip below 1 while the next primitive blends in.
+                depth = float(np.dot(ref.p_d - srv.x_g, n)) + self.inset
+                t_prev = state.t
                 while True:
+                    if depth > 0.0:
+                        step = min(depth, self.search_speed * max(state.t - t_prev, 0.0))
+                        depth -= step
+                        ref.p_d -= np.multiply(n, step, out=lateral)
+                        np.multiply(n, -self.search_speed if depth > 0.0 else 0.0, out=ref.twist_d[:3])
+                    t_prev = state.t
                     state = yield "contact"
             ramp = min_jerk((state.t - t0) / self.force_ramp)[0] if self.force_ramp > 0.0 else 1.0
-            srv.set_force_policy(ref, f_start + ramp * (srv.f_d - f_start))
+            srv.set_force_policy(ref, f_start + ramp * (f_command - f_start))
             travel = self.search_speed * (state.t - t0)
             np.multiply(n, start_height - travel, out=ref.p_d)
             ref.p_d += srv.lateral_into(lateral, srv.x_g)
@@ -283,7 +331,8 @@ class PeriodicManipulation:
     Along the normal ``n`` (orthogonal to ``axes``) the reference holds ``x_g − inset·n`` —
     ``inset`` (m) inside the surface the contact point ``x_g`` lies on, so the force shaping of A.1
     eq. (9) reads ``ρ_frc = 1`` exactly while the surface holds the tool — and the force policy is
-    ``f_d``. If the surface rises (the reference lies more than ``4 inset`` deep), the reference
+    ``f_d`` (tared, :meth:`ParameterServer.force_command`). If the surface rises (the reference
+    lies more than ``4 inset`` deep), the reference
     follows it up — never down — with the time constant ``follow_time`` (s): a deep reference
     would store the energy ``½ K_n d²`` in the normal spring, which the stiffness shaping would
     read as a person's interaction. Events:
@@ -328,7 +377,7 @@ class PeriodicManipulation:
             learner.ramp(1.0, self.ramp_time)
         n = srv.normal
         inset = self.inset if self.contact else 0.0
-        srv.set_force_policy(ref, srv.f_d if self.contact else 0.0)
+        srv.set_force_policy(ref, srv.force_command(srv.f_d) if self.contact else 0.0)
         ref.p_d[:] = srv.x_g - inset * n
         ref.p_d[axes] = learner.dmp.x
         ref.twist_d[:] = 0.0
@@ -373,8 +422,8 @@ class PeriodicManipulation:
 class ContactTermination:
     """``P3``: release the force and retract ``retract_height`` along the normal to ``x_g``; ``done`` there.
 
-    ``done`` is raised once the reference has arrived and the estimated normal force is below
-    ``release_force`` (N): the contact is over and the skill can report success.
+    ``done`` is raised once the reference has arrived and the estimated normal force, relative to
+    the tare, is below ``release_force`` (N): the contact is over and the skill can report success.
     """
 
     name = "P3"
