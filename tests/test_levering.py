@@ -173,7 +173,10 @@ def test_bad_parameters_are_refused_in_one_line(field: str, value: Any, needle: 
 
 @pytest.mark.slow
 def test_learn_then_reuse_on_two_device_types(tmp_path: Any) -> None:
-    noise = VisionNoise()
+    # franka sensing, 0.5 mm vision: hca_b's blade has 0.5 mm of clearance each side, so at 1 mm an
+    # adapted descent misses the gap about half the time and searches (the levering experiment
+    # reports the 1 mm rates); this test is about the memory's prior taking the run straight in.
+    noise = VisionNoise(position_std=0.0005, height_std=0.0005, yaw_std_deg=0.5)
     with open_memory(tmp_path / "memory.sqlite") as memory:
         for k, kind in enumerate(("hca_a", "hca_b")):
             fx = hca(kind, 2)

@@ -49,7 +49,9 @@ Algorithm (initial run, no memory)
    a part landing in step 1.
 1. §2.2 gap search: move ``approach_height`` above the estimated gap, descend along −z until
    ``F_z > F_max``. If the tip travelled less than ``d_z,min`` it stopped on the wall or the part
-   instead of the housing's floor, and a new start is drawn, eq. (25):
+   instead of the housing's floor (equivalently, in the height-corrected frame: it stopped more
+   than ``approach_height − d_z,min`` above the floor, the test used for re-searches, which start
+   ``research_clearance`` above the wall's top), and a new start is drawn, eq. (25):
    ``[x, y] = [x₀, y₀] + [ε_x, ε_y]``, ``ε ~ N(0, σ²)``, ``σ = research_sigma · gap_width / 2``;
    the walk is reflected back into one gap width around the vision estimate (beyond it the tip
    would find the table outside the casing, as deep as the floor; a clipped walk would stick
@@ -81,14 +83,18 @@ Algorithm (initial run, no memory)
 
 Adapted run (§2.4, with a :class:`LeverPrior` from the skill memory)
 --------------------------------------------------------------------
-Move to the recorded start (the wrench tared there), then at ``adapted_speed`` down the gap to the
-recorded floor point and into the recorded contact, ``contact_backoff`` short of it, with a short turn until the
-blade leans on the fulcrum (all mapped through the current estimate of the object frame;
-the straight line from the start to the contact would cut through the part's edge, under
-which the tip reaches), and lever with eq. (26) at the recorded amplitude and the shorter cycle
-time ``adapted_cycle_time`` (``k_F`` scaled alike). If the tip did not reach the contact, the
-search of §2.2 runs; if no success comes within ``adapted_cycles`` cycles, the adaptive
-levering of §2.3 continues from the recorded amplitude.
+Move to the recorded start (tip servoed onto it, the wrench tared there), touch the part's top
+(height), at ``adapted_speed`` to just above the part's top over the nominal gap (the recorded
+floor point's x and y carry the learning run's vision error on top of this run's) and down to
+the recorded floor height guarded by
+``F_z`` (all mapped through the current estimate of the object frame), slide to the part and
+turn onto the fulcrum by force as in steps 2–3 (at ``adapted_rotate_speed_deg``), and lever with
+eq. (26) at the recorded amplitude and the shorter cycle time ``adapted_cycle_time`` (``k_F``
+scaled alike). Departure: the seed moves straight to the recorded contact, which a fresh 1 mm
+vision error and the arm's stiction put off by more than the part's edge allows
+(:meth:`Levering._to_contact`). If the descent stops short of the floor, the search of §2.2
+runs; if no success comes within ``adapted_cycles`` cycles, the adaptive levering of §2.3
+continues from where the lever is, at the recorded amplitude.
 
 :func:`recall` and :func:`remember` move a result in and out of the
 :class:`~tactile_skills.store.memory.SkillMemory` (``parameters``: the amplitude; contact poses
@@ -130,6 +136,7 @@ from tactile_skills.store.memory import ContactPose, NotInMemoryError, SkillMemo
 #: Skill name in the skill memory.
 SKILL = "levering"
 _M_Y = 4  # index of the torque about the TCP y axis in a TCP-frame wrench
+_UP = np.array([0.0, 0.0, 1.0])
 
 Failure = Literal["gap_not_found", "part_not_found", "fulcrum_not_found", "no_release"]
 
@@ -143,6 +150,7 @@ class LeverConfig(Config):
         f_max: ``F_max``, contact force threshold of the descent and the part search (N).
         research_sigma: σ of eq. (25) as a fraction of the half gap width.
         max_researches: re-searches before giving up.
+        research_clearance: a re-search starts this far above the wall's nominal top (m).
         descend_speed, search_speed: descent and +x speeds (m/s).
         position_tolerance, settle_time: before each descent the measured tip is servoed onto
             the start point (:func:`~tactile_skills.skills.moves.settle_on`) to within
@@ -191,14 +199,11 @@ class LeverConfig(Config):
         max_cycles: cycles of eq. (26) without success before giving up.
     Adaptation (§2.4):
         adapted_cycle_time: ``t_c`` of adapted runs (s).
-        adapted_speed, adapted_angular_speed: speed of the direct move to the contact (m/s, rad/s).
+        adapted_speed: speed of the direct move over the recorded floor point (m/s).
+        adapted_clearance: that move ends this far above the part's nominal top (m).
+        adapted_descend_speed: speed of the guarded descent to the floor (m/s).
         adapted_cycles: cycles at the recorded amplitude before falling back to §2.3.
-        contact_tolerance: distance from the recorded contact that counts as reached (m).
-        contact_backoff: the adapted run stops this far short of the recorded contact along +x
-            and lets the force control of eq. (27) close in (m): a tip driven into the part's
-            support of another exemplar would wedge the blade.
-        adapted_rotate_speed_deg, adapted_turn_deg: the short turn that makes sure the blade
-            leans on the fulcrum after the direct move (deg/s, deg).
+        adapted_rotate_speed_deg: turning speed onto the fulcrum (deg/s).
     Control and sensing:
         stiffness: Cartesian stiffness ``K`` of the reference (N/m ×3, N·m/rad ×3), isotropic
             per block so it does not depend on the object's yaw.
@@ -213,6 +218,7 @@ class LeverConfig(Config):
     f_max: PositiveFloat = Field(3.0, le=50.0)
     research_sigma: PositiveFloat = Field(0.5, le=5.0)
     max_researches: NonNegativeInt = Field(25, le=500)
+    research_clearance: PositiveFloat = Field(0.002, le=0.05)
     descend_speed: PositiveFloat = Field(0.008, le=0.05)
     search_speed: PositiveFloat = Field(0.004, le=0.05)
     tare_time: PositiveFloat = Field(0.2, le=5.0)
@@ -246,12 +252,10 @@ class LeverConfig(Config):
     max_cycles: PositiveInt = Field(8, le=100)
     adapted_cycle_time: PositiveFloat = Field(1.5, le=60.0)
     adapted_speed: PositiveFloat = Field(0.05, le=0.3)
-    adapted_angular_speed: PositiveFloat = Field(0.3, le=3.0)
+    adapted_clearance: PositiveFloat = Field(0.0015, le=0.02)
+    adapted_descend_speed: PositiveFloat = Field(0.012, le=0.05)
     adapted_cycles: PositiveInt = Field(2, le=100)
-    contact_tolerance: PositiveFloat = Field(0.002, le=0.02)
-    contact_backoff: float = Field(0.0005, ge=0.0, le=0.005)
     adapted_rotate_speed_deg: PositiveFloat = Field(10.0, le=90.0)
-    adapted_turn_deg: PositiveFloat = Field(10.0, le=45.0)
     stiffness: tuple[float, float, float, float, float, float] = (1000.0, 1000.0, 1000.0, 150.0, 150.0, 150.0)
     lever_stiffness: PositiveFloat = Field(20.0, le=1000.0)
     wrench_source: Literal["estimate", "ft_sensor"] = "estimate"
@@ -487,23 +491,21 @@ class Levering:
         prior = self.prior
         fell_back: Literal["", "search", "lever"] = ""
         poses: LeverPoses | Failure | None = None
+        missed: tuple[float, float, bool] | None = None
         verdict: Verdict | Failure | None = None
         amplitude = cfg.amplitude if prior is None else prior.amplitude
         if prior is not None:
-            state, reached = yield from self._to_contact(ref, state, prior.poses)
+            state, reached, missed = yield from self._to_contact(ref, state, prior.poses)
             if reached:
                 poses = prior.poses
                 state, verdict, amplitude = yield from self._lever(ref, state, amplitude, cfg.adapted_cycle_time,
                                                                    cfg.adapted_cycles)
                 if verdict is None:
-                    fell_back = "lever"
-                    p_c, q_c = self.frame.from_pose(poses.contact)
-                    state = yield from move_to(ref, state, p_c, q_c, speed=cfg.adapted_speed,
-                                               angular_speed=cfg.adapted_angular_speed)
+                    fell_back = "lever"  # §2.3 goes on from where the lever is
             else:
                 fell_back = "search"
         if poses is None:
-            state, poses = yield from self._search(ref, state)
+            state, poses = yield from self._search(ref, state, missed)
         if isinstance(poses, str):
             verdict = poses
         elif verdict is None:
@@ -514,30 +516,54 @@ class Levering:
         yield from self._retract(ref, state)
         return result
 
-    def _to_contact(self, ref: Reference, state: RobotState, poses: LeverPoses) -> SkillRun[tuple[RobotState, bool]]:
-        """§2.4: to the recorded start, down the gap and into the recorded contact without searching.
+    def _to_contact(self, ref: Reference, state: RobotState,
+                    poses: LeverPoses) -> SkillRun[tuple[RobotState, bool, tuple[float, float, bool] | None]]:
+        """§2.4: to the recorded start and down the gap to the recorded floor point without
+        searching, then the short force-guarded phases into the contact.
 
-        Returns whether the tip got within ``contact_tolerance`` of the contact; if so, a short
-        fast turn then makes sure the blade leans on the fulcrum (a device of the type may put its
-        wall a little further than the one the poses were learned on)."""
+        Departure: the seed moves straight to the recorded contact. With a fresh vision error
+        of 1 mm the recorded contact, mapped through the new estimate, is off by more than the
+        part's edge allows, and stiction holds the tip millimetres off a position reference; so
+        the adapted run moves fast to just above the part's top over the recorded floor point,
+        descends guarded by ``F_z`` at ``adapted_descend_speed``, and then slides to the part
+        and turns onto the fulcrum by force as the search does (at ``adapted_rotate_speed_deg``).
+        Returns ``(state, reached, missed)``: not reached (the search of §2.2 runs) if the descent
+        stopped short of the floor, the landing more than half the part's height above the
+        recorded floor; ``missed`` is then where, and whether on the wall's top. With
+        ``touch_off`` a quick touch on the part's top corrects the height first (a fresh vision
+        height error is of the order of that half height)."""
         cfg = self.config
+        target = self.target
         p_s, q_s = self.frame.from_pose(poses.start)
         self._grip(q_s)
+        self._q_down = q_s
         state = yield from move_to(ref, state, p_s, q_s, speed=0.15, phase="approach")
+        state, _ = yield from settle_on(ref, state, p_s, cfg.position_tolerance, cfg.settle_time)
         state, _ = yield from tare(ref, state, cfg.tare_time, into=self.frame.tare)
+        np.subtract(ref.p_d, state.p, out=self._hold)
         self._t_action = state.t
-        p_f, q_f = self.frame.from_pose(poses.floor)
         self._phase(ref, state, "to_contact")
-        state = yield from move_to(ref, state, p_f, q_f, speed=cfg.adapted_speed)
-        p_c, q_c = self.frame.from_pose(poses.contact)
-        p_c -= cfg.contact_backoff * self._R_obj[:, 0]
-        state = yield from move_to(ref, state, p_c, q_c, speed=cfg.adapted_speed,
-                                   angular_speed=cfg.adapted_angular_speed)
-        state = yield from hold(ref, state, 0.1)
-        if float(np.linalg.norm(state.p - p_c)) >= cfg.contact_tolerance:
-            return state, False
-        state, _ = yield from self._turn_until_fulcrum(ref, state, cfg.adapted_rotate_speed_deg, cfg.adapted_turn_deg)
-        return state, True
+        if cfg.touch_off:  # fast: the tare above holds, and x does not matter on the part's top
+            touch = self._touch_point() + cfg.adapted_clearance * _UP
+            state = yield from move_to(ref, state, self.frame.point(touch) + self._hold, q_s, speed=cfg.adapted_speed)
+            state, hit = yield from move_until(ref, state, -cfg.adapted_descend_speed * self._R_obj[:, 2],
+                                               self._floor_contact, cfg.adapted_clearance + cfg.touch_max_correction)
+            self._correct_height(float(self.frame.local(state.p)[2]) if hit else None)
+        part_height = target.part_top - target.gap[2]
+        # Over the nominal gap, at the recorded floor height: the recorded x and y carry the
+        # learning run's vision error on top of this run's (σ√2 against σ).
+        floor_obj = np.array([target.gap[0], target.gap[1], poses.floor.position[2]], dtype=float)
+
+        above = self.frame.point(floor_obj + (part_height + cfg.adapted_clearance) * _UP)
+        state = yield from move_to(ref, state, above + self._hold, q_s, speed=cfg.adapted_speed)
+        state, hit = yield from move_until(ref, state, -cfg.adapted_descend_speed * self._R_obj[:, 2],
+                                           self._floor_contact, part_height + cfg.adapted_clearance + 0.005)
+        landed = float(self.frame.local(state.p)[2])
+        if not hit or landed > floor_obj[2] + 0.5 * part_height:
+            on_wall = landed > 0.5 * (target.part_top + target.wall_top)
+            return state, False, (float(floor_obj[0]), float(floor_obj[1]), on_wall) if hit else None
+        state, failure = yield from self._part_and_fulcrum(ref, state, cfg.adapted_rotate_speed_deg)
+        return state, failure is None, None
 
     def _result(self, state: RobotState, success: bool, reason: Verdict | Failure,
                 fell_back: Literal["", "search", "lever"], amplitude: float, poses: LeverPoses | None) -> LeverResult:
@@ -551,43 +577,57 @@ class Levering:
 
     # -- §2.2: gap, part and fulcrum ----------------------------------------------------------
 
-    def _search(self, ref: Reference,
-                state: RobotState) -> SkillRun[tuple[RobotState, LeverPoses | Failure]]:
+    def _search(self, ref: Reference, state: RobotState,
+                missed: tuple[float, float, bool] | None = None) -> SkillRun[tuple[RobotState, LeverPoses | Failure]]:
+        """§2.2 from the nominal gap; or, after an adapted descent that ``missed`` the floor at
+        ``(x, y)`` of the object frame on the wall's top (``True``) or the part's, from there
+        (its touch-off has already corrected the height)."""
         cfg = self.config
         target = self.target
         gap = np.asarray(target.gap, dtype=float)
-        sigma = cfg.research_sigma * target.gap_width / 2.0
         xy = gap[:2].copy()
         x_bounds = [gap[0] - target.gap_width, gap[0] + target.gap_width]  # where the gap can be
         split = 0.5 * (target.part_top + target.wall_top)
-        self._q_down = self.frame.grip(state.quat)
+        if missed is not None:
+            xy[:] = missed[:2]
+            self._researches += 1
+            self._next_start(xy, x_bounds, missed[2])
+        else:
+            self._q_down = self.frame.grip(state.quat)
         self._grip(self._q_down)
-        if cfg.touch_off:
-            touch = (gap[0] + target.gap_width / 2 + cfg.touch_inset, gap[1], gap[2] + cfg.approach_height)
+        if cfg.touch_off and missed is None:
+            touch = self._touch_point()
+            touch[2] = gap[2] + cfg.approach_height
             state, _, landed = yield from self._descend(ref, state, np.asarray(touch), "approach")
-            if landed is not None and abs(landed - target.part_top) <= cfg.touch_max_correction:
-                self.frame.shift(self._R_obj[:, 2] * (landed - target.part_top))
+            self._correct_height(landed)
             state = yield from move_to(ref, state, self.frame.point(touch), speed=0.1)
         while True:
-            start_obj = np.array([xy[0], xy[1], gap[2] + cfg.approach_height])
+            # A re-search starts just above the wall's top, not at the approach height: the tip
+            # has just touched down next to the gap (about 4 s less per re-search).
+            height = gap[2] + cfg.approach_height if not self._researches else target.wall_top + cfg.research_clearance
+            start_obj = np.array([xy[0], xy[1], height])
             p_start = self.frame.point(start_obj)
-            state, travel, landed = yield from self._descend(ref, state, start_obj,
-                                                             "research" if self._researches else "approach")
-            if landed is not None and travel >= cfg.d_z_min:
+            state, _, landed = yield from self._descend(ref, state, start_obj,
+                                                        "research" if self._researches else "approach")
+            if landed is not None and landed <= gap[2] + cfg.approach_height - cfg.d_z_min:
                 break
             if self._researches >= cfg.max_researches:
                 return state, "gap_not_found"
             self._researches += 1
-            if landed is not None:
-                self._narrow(x_bounds, float(xy[0]), landed > split)
-            xy += self._rng.normal(0.0, sigma, 2)
-            reflect_into(xy, gap[:2], target.gap_width)
-            width = x_bounds[1] - x_bounds[0]
-            xy[0] = 0.5 * (x_bounds[0] + x_bounds[1]) + self._rng.normal(0.0, min(sigma, width / 4.0))
-            xy[0] = min(max(xy[0], x_bounds[0]), x_bounds[1])
+            self._next_start(xy, x_bounds, None if landed is None else landed > split)
             self._phase_times.setdefault("research", state.t - self._t0)
         start = self.frame.pose_of(p_start, self._q_down)
         floor = self.frame.pose_of(state.p, state.quat)
+        state, failure = yield from self._part_and_fulcrum(ref, state, cfg.rotate_speed_deg)
+        if failure is not None:
+            return state, failure
+        return state, LeverPoses(start, floor, self.frame.pose_of(state.p, state.quat))
+
+    def _part_and_fulcrum(self, ref: Reference, state: RobotState,
+                          rotate_speed_deg: float) -> SkillRun[tuple[RobotState, Failure | None]]:
+        """From the tip on the floor: slide to the part, turn until the blade leans on the
+        fulcrum, end the press on the floor and let the arm settle. ``None``: ready to lever."""
+        cfg = self.config
         self._phase(ref, state, "part_search")
         state, touched = yield from self._slide_to_part(ref, state)
         if not touched:
@@ -598,13 +638,12 @@ class Levering:
         press = float(self._R_obj[:, 2] @ (ref.p_d - state.p - self._hold))
         self._on_tip(ref, state)
         ref.p_d += press * self._R_obj[:, 2]
-        state, leaning = yield from self._turn_until_fulcrum(ref, state, cfg.rotate_speed_deg,
-                                                             cfg.fulcrum_angle_max_deg)
+        state, leaning = yield from self._turn_until_fulcrum(ref, state, rotate_speed_deg, cfg.fulcrum_angle_max_deg)
         if not leaning:
             return state, "fulcrum_not_found"
         self._on_tip(ref, state)  # the press on the floor ends (levering lifts the tip); the arm settles
         state = yield from hold(ref, state, cfg.release_settle, phase="release")
-        return state, LeverPoses(start, floor, self.frame.pose_of(state.p, state.quat))
+        return state, None
 
     def _descend(self, ref: Reference, state: RobotState, start_obj: FloatArray,
                  phase: str) -> SkillRun[tuple[RobotState, float, float | None]]:
@@ -626,12 +665,39 @@ class Levering:
         travel = float(self._R_obj[:, 2] @ (p_top - state.p))
         return state, travel, float(self.frame.local(state.p)[2]) if hit else None
 
+    def _touch_point(self) -> FloatArray:
+        """Where the touch-off lands: ``touch_inset`` beyond the gap's nominal +x side, on the
+        part's nominal top (object frame, m)."""
+        t = self.target
+        return np.array([t.gap[0] + t.gap_width / 2 + self.config.touch_inset, t.gap[1], t.part_top])
+
+    def _correct_height(self, landed: float | None) -> None:
+        """Move the object frame along its z by a touch-off's landing height (object frame z, m)
+        minus the part's nominal top, unless nothing was touched or the landing is more than
+        ``touch_max_correction`` off (then it hit something else)."""
+        if landed is not None and abs(landed - self.target.part_top) <= self.config.touch_max_correction:
+            self.frame.shift(self._R_obj[:, 2] * (landed - self.target.part_top))
+
     def _on_tip(self, ref: Reference, state: RobotState) -> None:
         """Put the reference where it holds the tip still where it is: the tip plus the offset
         by which the reference led the tip when it was held still in free air before the
         descent (the arm's model gravity and stiction; ~2 mm on the ``franka`` profile). A
         reference put on the tip itself would let the arm spring away by that much."""
         np.add(state.p, self._hold, out=ref.p_d)
+
+    def _next_start(self, xy: FloatArray, x_bounds: list[float], on_wall: bool | None) -> None:
+        """The next start of the search after a descent from ``xy`` that stopped short (in place):
+        eq. (25)'s draw, directed along x by where the descent landed (``on_wall``; ``None``:
+        nothing touched) — see :meth:`_narrow`."""
+        target = self.target
+        sigma = self.config.research_sigma * target.gap_width / 2.0
+        if on_wall is not None:
+            self._narrow(x_bounds, float(xy[0]), on_wall)
+        xy += self._rng.normal(0.0, sigma, 2)
+        reflect_into(xy, np.asarray(target.gap[:2], dtype=float), target.gap_width)
+        width = x_bounds[1] - x_bounds[0]
+        xy[0] = 0.5 * (x_bounds[0] + x_bounds[1]) + self._rng.normal(0.0, min(sigma, width / 4.0))
+        xy[0] = min(max(xy[0], x_bounds[0]), x_bounds[1])
 
     def _narrow(self, bounds: list[float], x: float, on_wall: bool) -> None:
         """Directed re-search along x: a descent that stopped short at ``x`` landed on the wall's

@@ -266,7 +266,9 @@ class LidOpening:
             f_d = min(cfg.f_start + g_rate * t + cfg.force_amplitude * math.sin(omega * t), cfg.f_max)
             peak = max(peak, f_n)
             t_lost = t_lost + self.dt if f_n < cfg.f_lost else 0.0
-            if t_lost >= cfg.lost_time or t >= cfg.max_press_time:
+            # A tip that has risen ``release_rise`` while pressing has the latch behind it; the
+            # force control stops there rather than chase a drag that grows with the speed.
+            if t_lost >= cfg.lost_time or t >= cfg.max_press_time or height - z_touch > cfg.release_rise:
                 ref.p_d[:] = state.p
                 sig[2] = 0.0
                 rise = height - z_touch
