@@ -108,9 +108,9 @@ def test_demo_levers_a_stream_and_direct_adapted_runs_are_faster(tmp_path: Path)
     overall = results["overall"]
     assert overall["runs"] == 9
     assert overall["false_success_rate"] == 0.0 and overall["success_rate"] >= 8 / 9
-    # Under the default cell (franka sensing, 1 mm vision) an adapted descent misses hca_b's 3 mm
-    # gap about half the time and searches, so the mean speed-up is not there (issue 13); the
-    # adapted runs that went straight in from the memory are.
+    # Under the default cell (franka sensing, 1 mm vision) an adapted descent can miss a narrow
+    # gap and search, so in this 9-device stream the mean speed-up is not there (issue 13); the
+    # adapted runs that went straight in from the memory are faster.
     direct = [r["duration_s"] for r in results["stream"] if r["adapted"] and r["levered"] and not r["fell_back"]]
     assert direct and max(direct) * 1.5 < overall["initial_duration_s"]["mean"]
     assert (out_dir / "memory.sqlite").exists() and (out_dir / "stream.png").exists()

@@ -36,5 +36,5 @@ def test_levering_results_have_the_documented_shape(tmp_path: Path) -> None:
         assert stats["initial_duration_s"].keys() == stats["adapted_duration_s"].keys() == {"mean", "std"}
         assert stats["false_success_rate"] == 0.0
     # Adapted runs beat the learning run on hca_a; on hca_b (0.5 mm of blade clearance each side)
-    # a fresh 1 mm vision error makes them search (issue 13: not met there).
+    # a fresh 1 mm vision error can make them search (the levering experiment reports the rates).
     assert types["hca_a"]["adapted_duration_s"]["mean"] < types["hca_a"]["initial_duration_s"]["mean"]
