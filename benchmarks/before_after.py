@@ -97,14 +97,19 @@ def periodic_ticks() -> dict[str, Tick]:
     dmp2, afo2 = PeriodicDMP(3), AdaptiveFrequencyOscillators(3, 0.8 * 2.0 * np.pi)
     rls2, gamma2 = RecursiveLeastSquares(dmp2.weights), np.zeros(3)
 
-    def before() -> int:
-        i = k["before"] = (k["before"] + 1) % len(x)
-        t0 = clock()
-        Omega = oafo.update(x[i], 0.0, DT)
-        odmp.step(Omega, DT)
-        odmp.forcing_target_into(gamma_o, x[i], dx[i], ddx[i], Omega)
-        orls.update(odmp.psi, gamma_o, 0.0)
-        return clock() - t0
+    def four_calls(key: str, afo: Any, dmp: Any, rls: Any, gamma: np.ndarray) -> Tick:
+        """The step as the learner makes it: oscillator, DMP, forcing target, RLS."""
+
+        def tick() -> int:
+            i = k[key] = (k[key] + 1) % len(x)
+            t0 = clock()
+            Omega = afo.update(x[i], 0.0, DT)
+            dmp.step(Omega, DT)
+            dmp.forcing_target_into(gamma, x[i], dx[i], ddx[i], Omega)
+            rls.update(dmp.psi, gamma, 0.0)
+            return clock() - t0
+
+        return tick
 
     def after() -> int:
         i = k["after"] = (k["after"] + 1) % len(x)
@@ -112,15 +117,8 @@ def periodic_ticks() -> dict[str, Tick]:
         learn(x[i], dx[i], ddx[i], 0.0, DT)
         return clock() - t0
 
-    def after_calls() -> int:
-        i = k["after_calls"] = (k["after_calls"] + 1) % len(x)
-        t0 = clock()
-        Omega = afo2.update(x[i], 0.0, DT)
-        dmp2.step(Omega, DT)
-        dmp2.forcing_target_into(gamma2, x[i], dx[i], ddx[i], Omega)
-        rls2.update(dmp2.psi, gamma2, 0.0)
-        return clock() - t0
-
+    before = four_calls("before", oafo, odmp, orls, gamma_o)
+    after_calls = four_calls("after_calls", afo2, dmp2, rls2, gamma2)
     return {"before": before, "after": after, "after_calls": after_calls}
 
 

@@ -598,7 +598,7 @@ class Levering:
         if cfg.touch_off and missed is None:
             touch = self._touch_point()
             touch[2] = gap[2] + cfg.approach_height
-            state, _, landed = yield from self._descend(ref, state, np.asarray(touch), "approach")
+            state, landed = yield from self._descend(ref, state, np.asarray(touch), "approach")
             self._correct_height(landed)
             state = yield from move_to(ref, state, self.frame.point(touch), speed=0.1)
         while True:
@@ -607,7 +607,7 @@ class Levering:
             height = gap[2] + cfg.approach_height if not self._researches else target.wall_top + cfg.research_clearance
             start_obj = np.array([xy[0], xy[1], height])
             p_start = self.frame.point(start_obj)
-            state, _, landed = yield from self._descend(ref, state, start_obj,
+            state, landed = yield from self._descend(ref, state, start_obj,
                                                         "research" if self._researches else "approach")
             if landed is not None and landed <= gap[2] + cfg.approach_height - cfg.d_z_min:
                 break
@@ -646,11 +646,10 @@ class Levering:
         return state, None
 
     def _descend(self, ref: Reference, state: RobotState, start_obj: FloatArray,
-                 phase: str) -> SkillRun[tuple[RobotState, float, float | None]]:
+                 phase: str) -> SkillRun[tuple[RobotState, float | None]]:
         """To ``start_obj`` (object frame), the measured tip servoed onto it, the wrench tared,
-        then down along −z until ``F_z > F_max``. Returns ``(state, travel, landed)``: the
-        tip's travel from where it measurably started (m) and the height it stopped at
-        (object frame z, m; ``None``: nothing was touched)."""
+        then down along −z until ``F_z > F_max``. Returns ``(state, landed)``: the height the
+        tip stopped at (object frame z, m; ``None``: nothing was touched)."""
         cfg = self.config
         p_start = self.frame.point(start_obj)
         state = yield from move_to(ref, state, p_start, self._q_down, speed=0.1, phase=phase)
@@ -659,11 +658,9 @@ class Levering:
         np.subtract(ref.p_d, state.p, out=self._hold)
         self._t_action = min(self._t_action, state.t)
         self._phase(ref, state, "descend")
-        p_top = state.p.copy()  # where the tip is, not where it was sent: the arm sags
         state, hit = yield from move_until(ref, state, -cfg.descend_speed * self._R_obj[:, 2],
                                            self._floor_contact, cfg.approach_height + 0.01)
-        travel = float(self._R_obj[:, 2] @ (p_top - state.p))
-        return state, travel, float(self.frame.local(state.p)[2]) if hit else None
+        return state, float(self.frame.local(state.p)[2]) if hit else None
 
     def _touch_point(self) -> FloatArray:
         """Where the touch-off lands: ``touch_inset`` beyond the gap's nominal +x side, on the
